@@ -1,4 +1,6 @@
 // `vipcap bench sip-accuracy`: the SOP-vs-SIP accuracy table (pipeline/sip_accuracy.h).
+// `vipcap bench vision-accuracy`: camera trajectory and association accuracy on synthetic
+// captures (pipeline/vision_accuracy.h).
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
@@ -7,6 +9,7 @@
 #include "core/error.h"
 #include "core/file_util.h"
 #include "pipeline/sip_accuracy.h"
+#include "pipeline/vision_accuracy.h"
 
 namespace vipcap::apps {
 namespace {
@@ -47,6 +50,24 @@ int RunAccuracy(const AccuracyArgs& args) {
   return 0;
 }
 
+struct VisionArgs {
+  std::string out;
+  VisionAccuracyOptions options;
+  bool quiet = false;
+};
+
+int RunVision(const VisionArgs& args) {
+  std::string problem;
+  if (!args.options.Check(&problem)) throw InputError("vipcap bench vision-accuracy", problem);
+  const VisionAccuracyReport report = RunVisionAccuracy(args.options, args.quiet);
+  const std::string table = FormatVisionAccuracyTable(report, args.options);
+  std::fputs(table.c_str(), stdout);
+  if (!args.out.empty()) {
+    WriteTextAtomically(args.out, FormatVisionAccuracyJson(report, args.options));
+  }
+  return 0;
+}
+
 }  // namespace
 
 void RegisterBenchCommands(CLI::App& app, CommandRegistry& registry) {
@@ -77,6 +98,36 @@ void RegisterBenchCommands(CLI::App& app, CommandRegistry& registry) {
   acc->add_option("--work", args->options.work_folder, "keep captures and priors here");
   acc->add_flag("--quiet", args->quiet, "no progress on stderr");
   acc->callback([args, &registry] { registry.Select([args] { return RunAccuracy(*args); }); });
+
+  auto v = std::make_shared<VisionArgs>();
+  VisionAccuracyOptions& vo = v->options;
+  CLI::App* vis = bench->add_subcommand(
+      "vision-accuracy",
+      "AprilTag / COLMAP camera trajectory and association accuracy on synthetic captures "
+      "(docs/camera-trajectory.md, docs/association.md, Accuracy)");
+  vis->add_option("--out", v->out, "also write the results as JSON here");
+  vis->add_option("--motion", vo.motion, "synth motion of the wearers")->capture_default_str();
+  vis->add_option("--profile", vo.profile, "synth noise profile")->capture_default_str();
+  vis->add_option("--seed", vo.seed, "synth seed")->capture_default_str();
+  vis->add_option("--people", vo.people, "IMU wearers")->capture_default_str();
+  vis->add_option("--bystanders", vo.bystanders, "people without IMUs")->capture_default_str();
+  vis->add_option("--seconds", vo.seconds, "main capture length (s): AprilTag, association")
+      ->capture_default_str();
+  vis->add_option("--fps", vo.video_rate_hz, "video frame rate (Hz)")->capture_default_str();
+  vis->add_option("--width", vo.image_width, "image width (px)")->capture_default_str();
+  vis->add_option("--height", vo.image_height, "image height (px)")->capture_default_str();
+  vis->add_flag("!--no-association", vo.association, "skip the association rows");
+  vis->add_flag("!--no-colmap", vo.colmap, "skip the COLMAP row (slow)");
+  vis->add_option("--colmap-seconds", vo.colmap_seconds, "COLMAP capture length (s)")
+      ->capture_default_str();
+  vis->add_option("--colmap", vo.colmap_executable, "COLMAP executable")->capture_default_str();
+  vis->add_option("--colmap-threads", vo.colmap_threads, "COLMAP threads per step, -1 = all")
+      ->capture_default_str();
+  vis->add_option("--sip-iterations", vo.sip_iterations, "LM iterations per SIP phase")
+      ->capture_default_str();
+  vis->add_option("--work", vo.work_folder, "keep the captures and COLMAP runs here");
+  vis->add_flag("--quiet", v->quiet, "no progress on stderr");
+  vis->callback([v, &registry] { registry.Select([v] { return RunVision(*v); }); });
 }
 
 }  // namespace vipcap::apps

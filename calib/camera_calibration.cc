@@ -9,11 +9,18 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <map>
+#include <memory>
 #include <set>
 #include <sstream>
 
+#include <apriltag/apriltag.h>
+
 #include "core/error.h"
 #include "core/file_util.h"
+#include "vision/apriltag_detector.h"
+#include "vision/apriltag_family.h"
+#include "vision/frame_source.h"
 
 namespace fs = std::filesystem;
 
@@ -63,7 +70,45 @@ bool DetectChessboard(const cv::Mat& gray, const CameraCalibrationOptions& o,
   return true;
 }
 
+// The board's tag corners in `gray`: every detected tag whose id is in `layout` (an id seen
+// twice in one image is ambiguous and dropped) adds its four corners, libapriltag's order.
+int DetectAprilTagBoard(const cv::Mat& gray, const CalibrationTagLayout& layout,
+                        AprilTagDetector* detector, CalibrationView* view) {
+  const std::vector<AprilTagDetection> detections = detector->Detect(gray);
+  std::map<int, int> seen;
+  for (const AprilTagDetection& d : detections) ++seen[d.id];
+  int tags = 0;
+  for (const AprilTagDetection& d : detections) {
+    auto it = layout.find(d.id);
+    if (it == layout.end() || seen[d.id] != 1) continue;
+    for (int i = 0; i < 4; ++i) {
+      view->corners_in_image.push_back(d.corners_in_image[i]);
+      view->corners_in_board.push_back(it->second[i]);
+    }
+    ++tags;
+  }
+  return tags;
+}
+
+// Number of codes (valid ids 0 … n − 1) of a libapriltag family.
+int FamilyCodes(const std::string& family) {
+  const AprilTagFamilyPtr f = MakeAprilTagFamily(family);
+  return static_cast<int>(f->ncodes);
+}
+
 }  // namespace
+
+bool CalibrationInputOptions::Check(std::string* problem) const {
+  if (video_every < 0) {
+    if (problem) *problem = StrCat("video_every ", video_every, " must be ≥ 0 (0: automatic)");
+    return false;
+  }
+  if (max_video_views < 1) {
+    if (problem) *problem = StrCat("max_video_views ", max_video_views, " must be ≥ 1");
+    return false;
+  }
+  return true;
+}
 
 bool CameraCalibrationOptions::Check(std::string* problem) const {
   auto fail = [&](const std::string& what) {
@@ -71,19 +116,75 @@ bool CameraCalibrationOptions::Check(std::string* problem) const {
     return false;
   };
   if (board == CalibrationBoardKind::kAprilTagGrid) {
-    return fail("board: AprilTag grids are not supported yet; use a chessboard");
-  }
-  if (board != CalibrationBoardKind::kChessboard) return fail("board: unknown board kind");
-  if (cols < 2 || rows < 2) {
-    return fail(StrCat("board: ", cols, "×", rows,
-                       " inner corners; need at least 2×2 (count inner corners, not squares)"));
-  }
-  if (!std::isfinite(square_size_m) || square_size_m <= 0.0) {
-    return fail(StrCat("square size ", square_size_m, " m must be positive"));
-  }
-  if (square_size_m > 1.0) {
-    return fail(StrCat("square size ", square_size_m,
-                       " m is over 1 m: the unit is metres (25 mm is 0.025)"));
+    const auto& known = KnownAprilTagFamilies();
+    if (std::find(known.begin(), known.end(), tag_family) == known.end()) {
+      std::string names;
+      for (const std::string& k : known) names += (names.empty() ? "" : ", ") + k;
+      return fail(StrCat("tag family '", tag_family, "' is unknown (one of: ", names, ")"));
+    }
+    if (min_tags < 1) return fail(StrCat("min_tags ", min_tags, " must be ≥ 1"));
+    if (tag_layout.empty()) {
+      if (tag_cols < 1 || tag_rows < 1) {
+        return fail(StrCat("AprilTag grid ", tag_cols, "×", tag_rows,
+                           " tags: need at least 1×1 (--tag-cols, --tag-rows)"));
+      }
+      if (!std::isfinite(tag_size_m) || tag_size_m <= 0.0) {
+        return fail(StrCat("tag size ", tag_size_m, " m must be positive (--tag-size)"));
+      }
+      if (tag_size_m > 1.0) {
+        return fail(StrCat("tag size ", tag_size_m,
+                           " m is over 1 m: the unit is metres (40 mm is 0.04)"));
+      }
+      if (!std::isfinite(tag_spacing_m) || tag_spacing_m < 0.0) {
+        return fail(StrCat("tag spacing ", tag_spacing_m, " m must be ≥ 0 (--tag-spacing)"));
+      }
+      if (tag_spacing_m > 1.0) {
+        return fail(StrCat("tag spacing ", tag_spacing_m,
+                           " m is over 1 m: it is the gap between tags in metres (10 mm is "
+                           "0.01), not Kalibr's ratio"));
+      }
+      if (tag_first_id < 0) return fail(StrCat("first tag id ", tag_first_id, " must be ≥ 0"));
+      const long last = static_cast<long>(tag_first_id) + static_cast<long>(tag_cols) * tag_rows - 1;
+      const int codes = FamilyCodes(tag_family);
+      if (last >= codes) {
+        return fail(StrCat("AprilTag grid ", tag_cols, "×", tag_rows, " from id ", tag_first_id,
+                           " needs ids up to ", last, " but ", tag_family, " has only ", codes,
+                           " codes"));
+      }
+      if (min_tags > tag_cols * tag_rows) {
+        return fail(StrCat("min_tags ", min_tags, " is more than the ", tag_cols * tag_rows,
+                           " tags of the board"));
+      }
+    } else {
+      const std::string src = tag_layout_source.empty() ? "tag layout" : tag_layout_source;
+      for (const auto& [id, corners] : tag_layout) {
+        for (int i = 0; i < 4; ++i) {
+          if (!corners[i].allFinite() || std::abs(corners[i].z()) > 1e-6) {
+            return fail(StrCat(src, ": tag ", id, " corner ", i, " has z = ", corners[i].z(),
+                               ": intrinsic calibration needs a planar board, all corners on "
+                               "z = 0"));
+          }
+        }
+      }
+      if (min_tags > static_cast<int>(tag_layout.size())) {
+        return fail(StrCat("min_tags ", min_tags, " is more than the ", tag_layout.size(),
+                           " tags of ", src));
+      }
+    }
+  } else if (board == CalibrationBoardKind::kChessboard) {
+    if (cols < 2 || rows < 2) {
+      return fail(StrCat("board: ", cols, "×", rows,
+                         " inner corners; need at least 2×2 (count inner corners, not squares)"));
+    }
+    if (!std::isfinite(square_size_m) || square_size_m <= 0.0) {
+      return fail(StrCat("square size ", square_size_m, " m must be positive"));
+    }
+    if (square_size_m > 1.0) {
+      return fail(StrCat("square size ", square_size_m,
+                         " m is over 1 m: the unit is metres (25 mm is 0.025)"));
+    }
+  } else {
+    return fail("board: unknown board kind");
   }
   if (refine_half_window_px < 0 || refine_half_window_px > 100) {
     return fail(StrCat("corner refinement half window ", refine_half_window_px,
@@ -94,8 +195,38 @@ bool CameraCalibrationOptions::Check(std::string* problem) const {
 }
 
 std::string CameraCalibrationOptions::BoardDescription() const {
+  if (board == CalibrationBoardKind::kAprilTagGrid) {
+    if (!tag_layout.empty()) {
+      return StrCat("AprilTag board ", tag_layout_source.empty() ? "(layout)" : tag_layout_source,
+                    " (", tag_layout.size(), " ", tag_family, " tags)");
+    }
+    return StrCat("AprilTag grid ", tag_cols, "×", tag_rows, " ", tag_family, ", ",
+                  tag_size_m * 1000.0, " mm tags, ", tag_spacing_m * 1000.0, " mm gaps");
+  }
   return StrCat("chessboard ", cols, "×", rows, " inner corners, ", square_size_m * 1000.0,
                 " mm squares");
+}
+
+std::string CameraCalibrationOptions::BoardKindName() const {
+  return board == CalibrationBoardKind::kAprilTagGrid ? "apriltag-grid" : "chessboard";
+}
+
+CalibrationTagLayout AprilTagBoardLayout(const CameraCalibrationOptions& o) {
+  if (!o.tag_layout.empty()) return o.tag_layout;
+  CalibrationTagLayout layout;
+  const double s = o.tag_size_m, pitch = o.tag_size_m + o.tag_spacing_m;
+  // libapriltag's corner order (datasets/board.h): (−s/2, +s/2), (+s/2, +s/2), (+s/2, −s/2),
+  // (−s/2, −s/2) about the tag centre, y down the board.
+  const double dx[4] = {-0.5, 0.5, 0.5, -0.5}, dy[4] = {0.5, 0.5, -0.5, -0.5};
+  for (int r = 0; r < o.tag_rows; ++r) {
+    for (int c = 0; c < o.tag_cols; ++c) {
+      const Eigen::Vector3d centre((c + 0.5) * pitch - 0.5 * o.tag_spacing_m,
+                                   (r + 0.5) * pitch - 0.5 * o.tag_spacing_m, 0.0);
+      std::array<Eigen::Vector3d, 4>& corners = layout[o.tag_first_id + r * o.tag_cols + c];
+      for (int i = 0; i < 4; ++i) corners[i] = centre + Eigen::Vector3d(dx[i] * s, dy[i] * s, 0);
+    }
+  }
+  return layout;
 }
 
 std::vector<Eigen::Vector3d> ChessboardCornersInBoard(const CameraCalibrationOptions& o) {
@@ -180,42 +311,128 @@ std::vector<std::string> ListCalibrationImages(const std::vector<std::string>& i
   return images;
 }
 
+std::vector<CalibrationImage> ListCalibrationViews(const std::vector<std::string>& inputs,
+                                                   const CalibrationInputOptions& input) {
+  std::string problem;
+  if (!input.Check(&problem)) throw Error(StrCat("calibration inputs: ", problem));
+  std::vector<CalibrationImage> views;
+  for (const std::string& in : inputs) {
+    std::error_code ec;
+    if (IsVideoFileName(in) && !fs::is_directory(in, ec)) {
+      const FrameSource video = FrameSource::FromVideoFile(in);  // InputError naming it
+      const int n = video.num_frames();
+      const int every = input.video_every > 0
+                            ? input.video_every
+                            : std::max(1, (n + input.max_video_views - 1) / input.max_video_views);
+      std::vector<int> frames;
+      for (int f = 0; f < n; f += every) frames.push_back(f);
+      if (static_cast<int>(frames.size()) > input.max_video_views) {
+        // Thin evenly: m of the c candidates, first and last kept.
+        const int c = static_cast<int>(frames.size()), m = input.max_video_views;
+        std::vector<int> kept;
+        for (int i = 0; i < m; ++i) {
+          kept.push_back(frames[m == 1 ? 0 : static_cast<int>(std::lround(
+                                                   static_cast<double>(i) * (c - 1) / (m - 1)))]);
+        }
+        frames = kept;
+      }
+      for (int f : frames) views.push_back({in, f, video.FrameLabel(f)});
+    } else {
+      for (const std::string& image : ListCalibrationImages({in})) {
+        views.push_back({image, -1, fs::path(image).filename().string()});
+      }
+    }
+  }
+  if (views.empty()) throw Error("no calibration images given");
+  return views;
+}
+
 CameraCalibrationResult CalibrateCameraFromImages(const std::vector<std::string>& image_paths,
                                                   const CameraCalibrationOptions& options,
                                                   const CalibrationProgress& progress) {
+  std::vector<CalibrationImage> views;
+  for (const std::string& p : image_paths) {
+    views.push_back({p, -1, fs::path(p).filename().string()});
+  }
+  return CalibrateCamera(views, options, progress);
+}
+
+CameraCalibrationResult CalibrateCamera(const std::vector<CalibrationImage>& inputs,
+                                        const CameraCalibrationOptions& options,
+                                        const CalibrationProgress& progress) {
   std::string problem;
   VIPCAP_CHECK(options.Check(&problem), "invalid calibration options: ", problem);
-  VIPCAP_CHECK(!image_paths.empty(), "no calibration images");
+  VIPCAP_CHECK(!inputs.empty(), "no calibration images");
+  const bool tags = options.board == CalibrationBoardKind::kAprilTagGrid;
+  const CalibrationTagLayout layout = tags ? AprilTagBoardLayout(options) : CalibrationTagLayout();
+  std::unique_ptr<AprilTagDetector> detector;
+  if (tags) {
+    AprilTagDetectorOptions d;
+    d.family = options.tag_family;
+    d.decimate = 1.0;  // full resolution: corner accuracy matters more than speed here
+    d.refine = true;
+    detector = std::make_unique<AprilTagDetector>(d);
+  }
+  std::vector<Eigen::Vector3d> chessboard;
+  if (!tags) chessboard = ChessboardCornersInBoard(options);
+  std::map<std::string, FrameSource> videos;  // open videos, read in increasing frame order
 
   CameraCalibrationResult result;
   cv::Size size;
-  std::string first_path;
-  const int total = static_cast<int>(image_paths.size());
+  std::string first_name;
+  const int total = static_cast<int>(inputs.size());
   for (int k = 0; k < total; ++k) {
     CalibrationView view;
-    view.path = image_paths[k];
-    view.name = fs::path(view.path).filename().string();
+    view.path = inputs[k].path;
+    view.video_frame = inputs[k].video_frame;
+    view.name = inputs[k].name.empty() ? fs::path(view.path).filename().string() : inputs[k].name;
     cv::Mat gray;
-    try {
-      gray = cv::imread(view.path, cv::IMREAD_GRAYSCALE);
-    } catch (const cv::Exception& e) {
-      throw InputError(view.path, "cannot decode the image: ", e.msg);
+    GrayImage frame;  // owns the pixels of a video frame while `gray` views them
+    if (view.video_frame >= 0) {
+      auto it = videos.find(view.path);
+      if (it == videos.end()) {
+        it = videos.emplace(view.path, FrameSource::FromVideoFile(view.path)).first;
+      }
+      frame = it->second.ReadGrayOrThrow(view.video_frame);  // InputError naming file + frame
+      gray = cv::Mat(frame.height, frame.width, CV_8UC1, frame.pixels.data());
+    } else {
+      try {
+        gray = cv::imread(view.path, cv::IMREAD_GRAYSCALE);
+      } catch (const cv::Exception& e) {
+        throw InputError(view.path, "cannot decode the image: ", e.msg);
+      }
+      if (gray.empty()) throw InputError(view.path, "cannot read or decode this image");
     }
-    if (gray.empty()) throw InputError(view.path, "cannot read or decode this image");
     if (k == 0) {
       size = gray.size();
-      first_path = view.path;
+      first_name = view.video_frame >= 0 ? view.name : view.path;
     } else if (gray.size() != size) {
-      throw InputError(view.path, "image is ", gray.cols, "×", gray.rows, " px but ", first_path,
-                       " is ", size.width, "×", size.height,
+      throw InputError(view.video_frame >= 0 ? view.name : view.path, "image is ", gray.cols,
+                       "×", gray.rows, " px but ", first_name, " is ", size.width, "×",
+                       size.height,
                        ": all calibration images must come from one camera at one resolution");
     }
-    std::vector<cv::Point2f> corners;
-    if (DetectChessboard(gray, options, &corners)) {
-      view.board_found = true;
-      for (const cv::Point2f& c : corners) view.corners_in_image.emplace_back(c.x, c.y);
+    if (tags) {
+      view.num_tags = DetectAprilTagBoard(gray, layout, detector.get(), &view);
+      if (view.num_tags >= options.min_tags) {
+        view.board_found = true;
+      } else {
+        view.rejection = view.num_tags == 0
+                             ? StrCat("no ", options.tag_family, " tag of the board found")
+                             : StrCat(view.num_tags, " of ", layout.size(),
+                                      " tags found, need ", options.min_tags);
+        view.corners_in_image.clear();
+        view.corners_in_board.clear();
+      }
     } else {
-      view.rejection = StrCat("no ", options.cols, "×", options.rows, " chessboard found");
+      std::vector<cv::Point2f> corners;
+      if (DetectChessboard(gray, options, &corners)) {
+        view.board_found = true;
+        for (const cv::Point2f& c : corners) view.corners_in_image.emplace_back(c.x, c.y);
+        view.corners_in_board = chessboard;
+      } else {
+        view.rejection = StrCat("no ", options.cols, "×", options.rows, " chessboard found");
+      }
     }
     result.views.push_back(std::move(view));
     if (progress) progress(k, total, result.views.back());
@@ -226,6 +443,16 @@ CameraCalibrationResult CalibrateCameraFromImages(const std::vector<std::string>
   const int used = result.num_used();
   if (used < options.min_views) {
     const std::vector<std::string> rejected = result.RejectedNames();
+    if (tags) {
+      std::string why;
+      for (const CalibrationView& v : result.views) {
+        if (!v.board_found) why += StrCat(why.empty() ? "" : ", ", v.name, " (", v.rejection, ")");
+      }
+      throw Error(StrCat("camera calibration needs at least ", options.min_views,
+                         " views with the board, found it in ", used, " of ", total,
+                         " images (", options.BoardDescription(), "); rejected: ", why,
+                         " (check --family, the tag ids and --min-tags)"));
+    }
     throw Error(StrCat("camera calibration needs at least ", options.min_views,
                        " views with the board, found it in ", used, " of ", total,
                        " images; no ", options.cols, "×", options.rows, " chessboard in: ",
@@ -235,14 +462,14 @@ CameraCalibrationResult CalibrateCameraFromImages(const std::vector<std::string>
 
   std::vector<std::vector<cv::Point3f>> object_points;
   std::vector<std::vector<cv::Point2f>> image_points;
-  std::vector<cv::Point3f> board;
-  for (const Eigen::Vector3d& p : ChessboardCornersInBoard(options)) {
-    board.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()),
-                       static_cast<float>(p.z()));
-  }
   for (const CalibrationView& v : result.views) {
     if (!v.board_found) continue;
-    object_points.push_back(board);
+    std::vector<cv::Point3f> obj;
+    for (const Eigen::Vector3d& p : v.corners_in_board) {
+      obj.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()),
+                       static_cast<float>(p.z()));
+    }
+    object_points.push_back(std::move(obj));
     std::vector<cv::Point2f> pts;
     for (const Eigen::Vector2d& c : v.corners_in_image) {
       pts.emplace_back(static_cast<float>(c.x()), static_cast<float>(c.y()));
@@ -333,10 +560,25 @@ void WriteCameraCalibrationYaml(const std::string& path, const CameraCalibration
   cv::Mat pv(static_cast<int>(per_view.size()), 1, CV_64F);
   for (size_t i = 0; i < per_view.size(); ++i) pv.at<double>(static_cast<int>(i)) = per_view[i];
   fs << "per_view_errors" << pv;
-  fs << "board_kind" << "chessboard";
-  fs << "board_width" << options.cols;
-  fs << "board_height" << options.rows;
-  fs << "square_size" << options.square_size_m;
+  fs << "board_kind" << options.BoardKindName();
+  if (options.board == CalibrationBoardKind::kAprilTagGrid) {
+    fs << "tag_family" << options.tag_family;
+    fs << "min_tags" << options.min_tags;
+    if (!options.tag_layout.empty()) {
+      fs << "tag_layout" << options.tag_layout_source;
+      fs << "num_tags" << static_cast<int>(options.tag_layout.size());
+    } else {
+      fs << "tag_cols" << options.tag_cols;
+      fs << "tag_rows" << options.tag_rows;
+      fs << "tag_size" << options.tag_size_m;
+      fs << "tag_spacing" << options.tag_spacing_m;
+      fs << "tag_first_id" << options.tag_first_id;
+    }
+  } else {
+    fs << "board_width" << options.cols;
+    fs << "board_height" << options.rows;
+    fs << "square_size" << options.square_size_m;
+  }
   fs << "fix_aspect_ratio" << static_cast<int>(options.fix_aspect_ratio);
   fs << "zero_tangential" << static_cast<int>(options.zero_tangential);
   fs << "estimate_k3" << static_cast<int>(options.estimate_k3);
@@ -345,6 +587,12 @@ void WriteCameraCalibrationYaml(const std::string& path, const CameraCalibration
   fs << "]";
   fs << "rejected_views" << "[";
   for (const std::string& n : result.RejectedNames()) fs << n;
+  fs << "]";
+  fs.writeComment(" why each rejected view was rejected, in rejected_views order");
+  fs << "rejection_reasons" << "[";
+  for (const CalibrationView& v : result.views) {
+    if (!v.board_found) fs << v.rejection;
+  }
   fs << "]";
   WriteTextAtomically(path, fs.releaseAndGetString());
 }

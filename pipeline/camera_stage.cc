@@ -11,11 +11,12 @@
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <Eigen/SVD>
-#include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
+#include "core/gray_image.h"
 #include "core/progress.h"
 #include "core/similarity.h"
+#include "vision/frame_source.h"
 
 namespace vipcap {
 namespace {
@@ -24,16 +25,26 @@ namespace fs = std::filesystem;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 void RequireVideoAndCamera(const Capture& capture) {
-  if (!capture.video || capture.video->frames.empty()) {
-    throw InputError(capture.ManifestPath(),
-                     capture.video ? "key 'video': a video file is not supported by `vipcap "
-                                     "camera`; give image frames (video.frames)"
-                                   : "no video: the camera stage needs video frames");
+  if (!capture.video) {
+    throw InputError(capture.ManifestPath(), "no video: the camera stage needs video frames");
   }
   if (capture.camera_intrinsics.empty()) {
     throw InputError(capture.ManifestPath(),
                      "no camera_intrinsics (camera.yaml): the camera stage needs K and distortion");
   }
+}
+
+// The capture's video frames: its frame files (video.frames) or its video file (video.file,
+// whose frame count must be at least video.num_frames; InputError naming it otherwise).
+FrameSource OpenCaptureFrames(const Capture& capture) {
+  const CaptureVideo& video = *capture.video;
+  if (!video.file.empty()) {
+    return FrameSource::FromVideoFile(capture.Resolve(video.file), video.num_frames);
+  }
+  std::vector<std::string> paths;
+  paths.reserve(video.num_frames);
+  for (int f = 0; f < video.num_frames; ++f) paths.push_back(capture.VideoFramePath(f));
+  return FrameSource::FromImageFiles(paths);
 }
 
 CameraTrajectoryFile EmptyTrajectory(const Capture& capture, const CameraIntrinsics& cam,
@@ -164,15 +175,15 @@ CameraTrajectoryFile RunAprilTagTrajectory(const Capture& capture,
   AprilTagDetector detector(detector_options);
 
   CameraTrajectoryFile t = EmptyTrajectory(capture, cam, "apriltag");
+  FrameSource frames = OpenCaptureFrames(capture);
   const int n = t.num_frames();
   Progress progress("camera", n, quiet);
   for (int f = 0; f < n; ++f) {
-    const std::string path = capture.VideoFramePath(f);
-    const cv::Mat gray = cv::imread(path, cv::IMREAD_GRAYSCALE);
-    if (gray.empty()) throw InputError(path, "frame ", f, ": cannot read the image");
-    if (gray.cols != cam.image_width || gray.rows != cam.image_height) {
-      throw InputError(path, "frame ", f, ": image is ", gray.cols, "x", gray.rows,
-                       " but camera.yaml says ", cam.image_width, "x", cam.image_height);
+    const GrayImage gray = frames.ReadGrayOrThrow(f);  // InputError naming the file and frame
+    if (gray.width != cam.image_width || gray.height != cam.image_height) {
+      throw InputError(frames.FramePath(f), "frame ", f, ": image is ", gray.width, "x",
+                       gray.height, " but camera.yaml says ", cam.image_width, "x",
+                       cam.image_height);
     }
     const BoardPose pose = EstimateBoardPose(detector.Detect(gray), layout, cam.camera_matrix,
                                              cam.distortion, options.board_pose);
@@ -209,14 +220,31 @@ CameraStageOutput RunCameraStage(const Capture& capture, const CameraStageOption
     colmap.known_intrinsics = ColmapIntrinsicsFromOpenCv(
         cam.camera_matrix,
         std::vector<double>(cam.distortion.data(), cam.distortion.data() + cam.distortion.size()));
-    const std::string image_folder = fs::path(capture.VideoFramePath(0)).parent_path().string();
+    // COLMAP reads image files: frame files are used where they are; a video file's frames
+    // are first exported as PNGs into <work_folder>/images.
+    std::string image_folder;
+    std::map<std::string, int> frame_by_name;  // image name relative to image_folder → frame
+    if (!capture.video->file.empty()) {
+      image_folder = (fs::path(options.work_folder) / "images").string();
+      std::error_code ec;
+      if (fs::exists(image_folder, ec) && !fs::is_empty(image_folder, ec)) {
+        throw InputError(image_folder, "already holds files; use an empty work folder");
+      }
+      Progress::Message("camera", StrCat("exporting video frames to ", image_folder), quiet);
+      FrameSource frames = OpenCaptureFrames(capture);
+      frames.ExportFrames(image_folder);
+      for (int f = 0; f < capture.video->num_frames; ++f) {
+        frame_by_name[FrameSource::ExportedFrameName(f)] = f;
+      }
+    } else {
+      image_folder = fs::path(capture.VideoFramePath(0)).parent_path().string();
+      for (int f = 0; f < capture.video->num_frames; ++f) {
+        frame_by_name[fs::path(capture.VideoFramePath(f)).lexically_relative(image_folder)
+                          .generic_string()] = f;
+      }
+    }
     const ColmapRunSummary run = RunColmap(image_folder, options.work_folder, colmap);
     s.colmap_report = run.BriefReport();
-    std::map<std::string, int> frame_by_name;
-    for (int f = 0; f < capture.video->num_frames; ++f) {
-      frame_by_name[fs::path(capture.VideoFramePath(f)).lexically_relative(image_folder)
-                        .generic_string()] = f;
-    }
     CameraTrajectoryFile t = EmptyTrajectory(capture, cam, "colmap");
     for (const auto& entry : run.model.images) {
       const ColmapImage& image = entry.second;

@@ -109,4 +109,14 @@ std::vector<AprilTagDetection> AprilTagDetector::Detect(const cv::Mat& gray) {
   return out;
 }
 
+std::vector<AprilTagDetection> AprilTagDetector::Detect(const GrayImage& gray) {
+  if (gray.empty()) return {};
+  VIPCAP_CHECK(gray.pixels.size() == static_cast<size_t>(gray.width) * gray.height,
+               "GrayImage of ", gray.width, "x", gray.height, " holds ", gray.pixels.size(),
+               " pixels");
+  // A read-only view: Detect(cv::Mat) never writes to the buffer.
+  const cv::Mat view(gray.height, gray.width, CV_8UC1, const_cast<uint8_t*>(gray.pixels.data()));
+  return Detect(view);
+}
+
 }  // namespace vipcap

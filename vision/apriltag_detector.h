@@ -25,6 +25,8 @@
 
 #include <opencv2/core.hpp>
 
+#include "core/gray_image.h"
+
 namespace vipcap {
 
 struct AprilTagDetectorOptions {
@@ -65,6 +67,9 @@ class AprilTagDetector {
   // Detections in `gray` (CV_8UC1, any step; Error otherwise), sorted by id, then by the first
   // corner (x, then y) so the order is deterministic. An empty image gives no detections.
   std::vector<AprilTagDetection> Detect(const cv::Mat& gray);
+  // The same on an OpenCV-free grey image (core/gray_image.h; no copy). Error if its pixel
+  // count is not width · height.
+  std::vector<AprilTagDetection> Detect(const GrayImage& gray);
 
  private:
   struct Impl;

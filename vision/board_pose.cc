@@ -4,6 +4,8 @@
 #include <opengv/sac/Ransac.hpp>
 #include <opengv/sac_problems/absolute_pose/AbsolutePoseSacProblem.hpp>
 
+#include <Eigen/SVD>
+
 #include <algorithm>
 #include <cmath>
 #include <memory>
@@ -65,6 +67,71 @@ Eigen::Vector2d Project(const Eigen::Matrix3d& K, const Eigen::Matrix3d& R,
   return (K * (x_in_cam / x_in_cam.z())).head<2>();
 }
 
+// Refines cam_from_world (q, t) over the corners `used` (Huber, quaternion manifold). False if
+// Ceres gives no usable solution (message in *why).
+bool Refine(const std::vector<Corner>& corners, const std::vector<int>& used,
+            const Eigen::Matrix3d& K, const BoardPoseOptions& options, Eigen::Quaterniond* q,
+            Eigen::Vector3d* t, std::string* why) {
+  ceres::Solver::Options solver_options;
+  solver_options.linear_solver_type = ceres::DENSE_QR;
+  solver_options.max_num_iterations = options.max_solver_iterations;
+  solver_options.function_tolerance = 1e-12;
+  solver_options.gradient_tolerance = 1e-14;
+  solver_options.parameter_tolerance = 1e-14;
+  solver_options.num_threads = 1;
+  solver_options.logging_type = ceres::SILENT;
+  ceres::Problem problem;
+  for (const int i : used) {
+    problem.AddResidualBlock(
+        BoardCornerReprojectionError::Create(corners[i].undistorted_px, corners[i].in_world, K),
+        new ceres::HuberLoss(options.huber_px), q->coeffs().data(), t->data());
+  }
+  problem.SetManifold(q->coeffs().data(), new ceres::EigenQuaternionManifold);
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver_options, &problem, &summary);
+  q->normalize();
+  if (!summary.IsSolutionUsable()) {
+    *why = summary.message;
+    return false;
+  }
+  return true;
+}
+
+// RMS and worst reprojection error (px) of `used` corners; false if one is behind the camera.
+bool Reprojection(const std::vector<Corner>& corners, const std::vector<int>& used,
+                  const Eigen::Matrix3d& K, const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                  double* rms, double* worst) {
+  double sum_squared = 0;
+  *worst = 0;
+  for (const int i : used) {
+    double depth = 0;
+    const Eigen::Vector2d u = Project(K, R, t, corners[i].in_world, &depth);
+    if (!(depth > 1e-9)) return false;
+    const double error = (u - corners[i].undistorted_px).norm();
+    sum_squared += error * error;
+    *worst = std::max(*worst, error);
+  }
+  *rms = std::sqrt(sum_squared / static_cast<double>(used.size()));
+  return true;
+}
+
+// Unit normal of the plane through `used` corners (world frame), or false when they are not
+// coplanar within tolerance × their extent.
+bool PlaneNormal(const std::vector<Corner>& corners, const std::vector<int>& used,
+                 double tolerance, Eigen::Vector3d* normal, Eigen::Vector3d* centroid) {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const int i : used) mean += corners[i].in_world;
+  mean /= static_cast<double>(used.size());
+  Eigen::Matrix3Xd X(3, used.size());
+  for (size_t k = 0; k < used.size(); ++k) X.col(k) = corners[used[k]].in_world - mean;
+  const Eigen::JacobiSVD<Eigen::Matrix3Xd> svd(X, Eigen::ComputeFullU);
+  const Eigen::Vector3d sigma = svd.singularValues();
+  if (!(sigma(0) > 0.0) || sigma(2) > tolerance * sigma(0)) return false;
+  *normal = svd.matrixU().col(2);
+  *centroid = mean;
+  return true;
+}
+
 }  // namespace
 
 bool BoardPoseOptions::Check(std::string* problem) const {
@@ -91,6 +158,15 @@ bool BoardPoseOptions::Check(std::string* problem) const {
   }
   if (!(undistort_tolerance > 0.0)) {
     return Fail(problem, StrCat("undistort_tolerance ", undistort_tolerance, " not > 0"));
+  }
+  if (!(ambiguity_rms_ratio >= 1.0 && std::isfinite(ambiguity_rms_ratio))) {
+    return Fail(problem, StrCat("ambiguity_rms_ratio ", ambiguity_rms_ratio, " not >= 1"));
+  }
+  if (!(ambiguity_same_pose_deg >= 0.0)) {
+    return Fail(problem, StrCat("ambiguity_same_pose_deg ", ambiguity_same_pose_deg, " < 0"));
+  }
+  if (!(coplanar_tolerance >= 0.0)) {
+    return Fail(problem, StrCat("coplanar_tolerance ", coplanar_tolerance, " < 0"));
   }
   return true;
 }
@@ -201,30 +277,15 @@ BoardPose EstimateBoardPose(const std::vector<AprilTagDetection>& detections,
   Eigen::Quaterniond q(R0);
   q.normalize();
   Eigen::Vector3d t = t0;
-  ceres::Solver::Options solver_options;
-  solver_options.linear_solver_type = ceres::DENSE_QR;
-  solver_options.max_num_iterations = options.max_solver_iterations;
-  solver_options.function_tolerance = 1e-12;
-  solver_options.gradient_tolerance = 1e-14;
-  solver_options.parameter_tolerance = 1e-14;
-  solver_options.num_threads = 1;
-  solver_options.logging_type = ceres::SILENT;
+  std::string why;
   for (int round = 0; round < 4; ++round) {
     if (static_cast<int>(used.size() / 4) < options.min_tags) {
       return Invalid(pose, StrCat(used.size() / 4, " tags consistent with one pose, min_tags is ",
                                   options.min_tags));
     }
-    ceres::Problem problem_ceres;
-    for (const int i : used) {
-      problem_ceres.AddResidualBlock(
-          BoardCornerReprojectionError::Create(corners[i].undistorted_px, corners[i].in_world, K),
-          new ceres::HuberLoss(options.huber_px), q.coeffs().data(), t.data());
+    if (!Refine(corners, used, K, options, &q, &t, &why)) {
+      return Invalid(pose, "refinement failed: " + why);
     }
-    problem_ceres.SetManifold(q.coeffs().data(), new ceres::EigenQuaternionManifold);
-    ceres::Solver::Summary summary;
-    ceres::Solve(solver_options, &problem_ceres, &summary);
-    if (!summary.IsSolutionUsable()) return Invalid(pose, "refinement failed: " + summary.message);
-    q.normalize();
     // Re-evaluate every candidate corner against the refined pose.
     const Eigen::Matrix3d R = q.toRotationMatrix();
     std::vector<int> good_corners_per_tag(tags.size(), 0);
@@ -244,9 +305,68 @@ BoardPose EstimateBoardPose(const std::vector<AprilTagDetection>& detections,
     return Invalid(pose, StrCat(used_tags, " tags consistent with one pose, min_tags is ",
                                 options.min_tags));
   }
+
+  pose.num_tags = used_tags;
+  pose.num_corners = static_cast<int>(used.size());
+  for (size_t k = 0; k < used.size(); k += 4) {
+    pose.tag_ids.push_back(tags[corners[used[k]].tag]->id);
+  }
+
+  // 6. Planar two-fold ambiguity: refine the mirror solution and compare.
+  Eigen::Vector3d normal_in_world, centroid_in_world;
+  if (PlaneNormal(corners, used, options.coplanar_tolerance, &normal_in_world,
+                  &centroid_in_world)) {
+    pose.planar = true;
+    const Eigen::Matrix3d R = q.toRotationMatrix();
+    const Eigen::Vector3d n = R * normal_in_world;
+    const Eigen::Vector3d c = R * centroid_in_world + t;
+    const Eigen::Vector3d v = c.normalized();
+    const Eigen::Vector3d n_mirror = 2.0 * n.dot(v) * v - n;
+    const Eigen::Quaterniond flip = Eigen::Quaterniond::FromTwoVectors(n, n_mirror);
+    // x' = flip (x − c) + c for every point x of the plane in the camera frame.
+    Eigen::Quaterniond q_mirror = (flip * q).normalized();
+    Eigen::Vector3d t_mirror = flip * (t - c) + c;
+    double rms = 0, worst = 0, rms_start = 0, rms_mirror = 0, worst_mirror = 0;
+    const bool ok = Reprojection(corners, used, K, R, t, &rms, &worst);
+    const double start_angle_deg = q.angularDistance(q_mirror) * 180.0 / M_PI;
+    const bool start_ok = ok && Reprojection(corners, used, K, q_mirror.toRotationMatrix(),
+                                             t_mirror, &rms_start, &worst_mirror);
+    std::string mirror_why;
+    if (start_ok && start_angle_deg > options.ambiguity_same_pose_deg &&
+        Refine(corners, used, K, options, &q_mirror, &t_mirror, &mirror_why) &&
+        Reprojection(corners, used, K, q_mirror.toRotationMatrix(), t_mirror, &rms_mirror,
+                     &worst_mirror)) {
+      pose.mirror_rms_px = rms_mirror;
+      pose.mirror_angle_deg = q.angularDistance(q_mirror) * 180.0 / M_PI;
+      // Refined back onto the same pose: the cost is flat along the flip, so the unrefined
+      // mirror start is the alternative to judge (it fits about as well when the flip is
+      // undetermined, far worse when the pose is well conditioned).
+      if (!(pose.mirror_angle_deg > options.ambiguity_same_pose_deg)) {
+        pose.mirror_rms_px = rms_mirror = rms_start;
+        pose.mirror_angle_deg = start_angle_deg;
+        q_mirror = q;  // never swap to it
+        t_mirror = t;
+      }
+      const double better = std::min(rms, rms_mirror), worse = std::max(rms, rms_mirror);
+      if (!(worse >= options.ambiguity_rms_ratio * better)) {
+        return Invalid(pose, StrCat("ambiguous planar pose: ", used_tags,
+                                    " coplanar tags fit two poses ", pose.mirror_angle_deg,
+                                    " deg apart with RMS ", rms, " px and ", rms_mirror,
+                                    " px (ratio ", worse / std::max(better, 1e-300),
+                                    " < ambiguity_rms_ratio ", options.ambiguity_rms_ratio, ")"));
+      }
+      if (rms_mirror < rms) {
+        // The mirror is clearly better: RANSAC started in its basin. Swap, keeping the
+        // other's RMS as the mirror's.
+        pose.mirror_rms_px = rms;
+        q = q_mirror;
+        t = t_mirror;
+      }
+    }
+  }
   const Eigen::Matrix3d R = q.toRotationMatrix();
 
-  // 6. Checks on the refined pose.
+  // 7. Checks on the refined pose.
   double sum_squared = 0, worst = 0;
   for (const int i : used) {
     double depth = 0;
@@ -256,12 +376,7 @@ BoardPose EstimateBoardPose(const std::vector<AprilTagDetection>& detections,
     sum_squared += error * error;
     worst = std::max(worst, error);
   }
-  pose.num_tags = used_tags;
-  pose.num_corners = static_cast<int>(used.size());
   pose.rms_reprojection_px = std::sqrt(sum_squared / static_cast<double>(used.size()));
-  for (size_t k = 0; k < used.size(); k += 4) {
-    pose.tag_ids.push_back(tags[corners[used[k]].tag]->id);
-  }
   if (!(pose.rms_reprojection_px <= options.max_rms_px)) {
     return Invalid(pose, StrCat("RMS reprojection ", pose.rms_reprojection_px, " px > max_rms_px ",
                                 options.max_rms_px));

@@ -22,14 +22,27 @@
 //     quaternion manifold. The used tags are then re-evaluated against the refined pose (all four
 //     corners within ransac_threshold_px) and the pose refined again until the set is stable
 //     (≤ 4 rounds): a minimal sample of noisy corners can misjudge a good tag.
-//  6. Checks; any failure leaves valid = false with a reason — the pose is never guessed:
+//  6. Planar two-fold ambiguity. When the used corners are (nearly) coplanar (smallest over
+//     largest singular value of the centred corners ≤ coplanar_tolerance), a small or distant
+//     board seen nearly fronto-parallel has two poses that fit the corners almost equally well: the true one and its "mirror", the
+//     plane normal reflected about the viewing ray to the corners' centroid (the two solutions
+//     of IPPE, Collins & Bartoli 2014). The mirror start is built from the refined pose — rotate
+//     the plane about the centroid so that its normal n becomes 2 (n·v) v − n, v the unit ray
+//     to the centroid — and refined over the same corners. If it is not the same solution
+//     (rotation apart > ambiguity_same_pose_deg) and neither RMS is ambiguity_rms_ratio times
+//     the other, the frame is invalid ("ambiguous planar pose: ..."); otherwise the better of
+//     the two is kept (RANSAC may have started in the mirror's basin). When the refined mirror
+//     falls back onto the pose itself, the cost is flat along the flip: the unrefined mirror
+//     start is judged instead (it fits far worse on a well-conditioned board).
+//  7. Checks; any failure leaves valid = false with a reason — the pose is never guessed:
 //     ≥ min_tags used tags, a usable Ceres solution, every used corner in front of the
 //     camera, RMS reprojection ≤ max_rms_px and every corner's error ≤ ransac_threshold_px.
 //
 // Limits. The residual lives in the undistorted image (ideal pinhole with the same K), so the
 // RMS is in undistorted pixels — equal to image pixels for zero distortion and close to them for
-// mild distortion. A single tag seen nearly fronto-parallel and small has the planar two-fold
-// pose ambiguity; min_tags = 2 (default) avoids relying on it.
+// mild distortion. The ambiguity test compares RMS values, so it needs more than the minimum of
+// corners to be meaningful: with a single tag (4 corners, 8 coordinates for 6 unknowns) both
+// solutions often fit to noise level and the frame is declared ambiguous.
 #pragma once
 
 #include <Eigen/Core>
@@ -66,6 +79,16 @@ struct BoardPoseOptions {
   double max_rms_px = 2.0;                  // refined RMS reprojection above → invalid (px), > 0
   int max_solver_iterations = 50;           // Ceres iterations, ≥ 1
   double undistort_tolerance = 1e-10;       // undistortion iteration tolerance (normalised), > 0
+  // Planar ambiguity (step 6). The RMS of the worse of the two planar solutions must be at
+  // least this many times the better one's, else the frame is invalid; ≥ 1 (1 = never
+  // invalid: the better one is always taken). Measured (PlanarAmbiguityIsInvalidNeverTheMirror,
+  // 8–16 px tags, 0.5 px noise): every wrong pick had a ratio ≤ 1.15; a well-conditioned
+  // board gives ratios ≫ 5.
+  double ambiguity_rms_ratio = 1.5;
+  double ambiguity_same_pose_deg = 0.5;     // solutions closer than this are one (deg), ≥ 0
+  double coplanar_tolerance = 0.1;          // σ₃/σ₁ of the centred used corners below this:
+                                            // planar enough for step 6 (panels a few degrees
+                                            // apart keep the ambiguity), ≥ 0
   // On failure returns false and says which field.
   bool Check(std::string* problem = nullptr) const;
 };
@@ -77,6 +100,10 @@ struct BoardPose {
   int num_corners = 0;                // corners used (4 × num_tags)
   double rms_reprojection_px = 0.0;   // RMS of the refined corner errors (undistorted px)
   std::vector<int> tag_ids;           // ids of the used tags, ascending
+  bool planar = false;                // the used corners are coplanar (step 6 ran)
+  double mirror_rms_px = -1.0;        // planar: RMS of the refined mirror solution (px),
+                                      // −1 when not evaluated or it failed (behind the camera)
+  double mirror_angle_deg = -1.0;     // planar: rotation between the two solutions (deg), or −1
   std::string reason;                 // why invalid (empty when valid)
 };
 

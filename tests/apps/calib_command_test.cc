@@ -1,13 +1,22 @@
 // `vipcap calib camera` as a user runs it: OpenCV's real chessboard photos in, a camera.yaml
 // out that datasets/camera_yaml.h (and a capture manifest pointing at it) reads back; one-line
-// errors for a wrong board, a unit slip and an --out that is an input.
+// errors for a wrong board, a unit slip and an --out that is an input; an AprilTag grid
+// (options and board.json) on rendered views and a video of them; errors for a missing video and
+// board option mistakes.
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 
+#include "datasets/board.h"
 #include "datasets/camera_yaml.h"
 #include "datasets/capture.h"
+#include "datasets/render.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
@@ -126,6 +135,182 @@ TEST(CalibCliTest, OneLineErrors) {
                        &out),
             0);
   ExpectContains(out, {"--board"});
+}
+
+// Six views of a 6×5 tag36h11 grid (40 mm tags, 10 mm gaps) on a white plate, rendered by
+// datasets/render.h through a known pinhole K (tests/pipeline/calib_apriltag_grid_test.cc has
+// the full accuracy test; this one checks the command's plumbing).
+struct TagViews {
+  CameraIntrinsics camera;
+  std::vector<cv::Mat> frames;  // grey
+};
+
+TagViews RenderTagViews() {
+  BoardGrid g;
+  g.cols = 6;
+  g.rows = 5;
+  g.tag_size_m = 0.04;
+  g.spacing_m = 0.01;
+  const Board board = MakeGridBoard(g);
+  Scene scene;
+  for (const BoardTag& tag : board.tags) {
+    scene.quads.push_back(TagQuad(board.family, tag.id, tag.corners_in_board, 8));
+  }
+  TexturedQuad plate;
+  plate.origin = Eigen::Vector3d(-0.01, -0.01, 0.0);
+  plate.u_axis = Eigen::Vector3d(0.31, 0, 0);
+  plate.v_axis = Eigen::Vector3d(0, 0.26, 0);
+  plate.texture = cv::Mat(8, 8, CV_8UC1, cv::Scalar(255));
+  plate.layer = 1;
+  plate.two_sided = false;
+  scene.quads.push_back(plate);
+  for (TexturedQuad& q : scene.quads) BuildMipmaps(&q);
+
+  TagViews v;
+  v.camera.image_width = 640;
+  v.camera.image_height = 480;
+  v.camera.camera_matrix << 520.0, 0.0, 322.0, 0.0, 515.0, 238.0, 0.0, 0.0, 1.0;
+  const Eigen::Vector3d centre(0.145, 0.12, 0.0);
+  const double angles[6][2] = {{30, 0}, {-30, 5}, {0, 32}, {5, -32}, {22, 22}, {-24, -24}};
+  RenderOptions ro;
+  ro.supersample = 1;
+  for (const auto& a : angles) {
+    const Eigen::Matrix3d r =
+        (Eigen::AngleAxisd(a[0] * M_PI / 180, Eigen::Vector3d::UnitX()) *
+         Eigen::AngleAxisd(a[1] * M_PI / 180, Eigen::Vector3d::UnitY()))
+            .toRotationMatrix();
+    Eigen::Matrix4d cam_from_board = Eigen::Matrix4d::Identity();
+    cam_from_board.topLeftCorner<3, 3>() = r;
+    cam_from_board.topRightCorner<3, 1>() = Eigen::Vector3d(0, 0, 0.5) - r * centre;
+    cv::Mat gray;
+    cv::cvtColor(RenderFrame(scene, {}, v.camera, cam_from_board, ro), gray, cv::COLOR_BGR2GRAY);
+    v.frames.push_back(gray);
+  }
+  return v;
+}
+
+TEST(CalibCliTest, AprilTagGridFromImagesBoardJsonAndVideo) {
+  VIPCAP_REQUIRE_BINARY();
+  TempDir tmp;
+  const TagViews views = RenderTagViews();
+  fs::create_directories(tmp.File("views"));
+  for (size_t i = 0; i < views.frames.size(); ++i) {
+    cv::imwrite(tmp.File("views/v" + std::to_string(i) + ".png"), views.frames[i]);
+  }
+  // A board-less image among them: rejected by name, with the reason.
+  cv::imwrite(tmp.File("views/w_blank.png"), cv::Mat(480, 640, CV_8UC1, cv::Scalar(128)));
+  const std::string grid = " --board apriltag-grid --tag-cols 6 --tag-rows 5 --tag-size 0.04 "
+                           "--tag-spacing 0.01 ";
+  std::string out;
+  const std::string yaml = tmp.File("camera.yaml");
+  ASSERT_EQ(RunCommand(vipcap + " calib camera " + tmp.File("views") + grid + "--out " + yaml,
+                       &out),
+            0)
+      << out;
+  ExpectContains(out, {"AprilTag grid 6×5 tag36h11, 40 mm tags, 10 mm gaps",
+                       "image 1/7 v0.png: board found (120 corners, 30 tags)",
+                       "w_blank.png: no tag36h11 tag of the board found, rejected",
+                       "6/7 views", "[calib] wrote"});
+  const CameraIntrinsics intr = ReadCameraYaml(yaml);
+  // 6 clean views: K to 1 % (the pipeline test derives the tolerance; measured ≈ 0.1 %).
+  EXPECT_NEAR(intr.fx(), 520.0, 5.2) << out;
+  EXPECT_NEAR(intr.fy(), 515.0, 5.2) << out;
+  EXPECT_NEAR(intr.cx(), 322.0, 5.2) << out;
+  EXPECT_NEAR(intr.cy(), 238.0, 5.2) << out;
+  ExpectContains(testing::ReadFileBytes(yaml),
+                 {"board_kind: apriltag-grid", "tag_size: 4.0000000000000001e-02",
+                  "rejection_reasons"});
+
+  // The same board as a board.json: the same calibration.
+  BoardGrid g;
+  g.cols = 6;
+  g.rows = 5;
+  g.tag_size_m = 0.04;
+  g.spacing_m = 0.01;
+  WriteBoardJson(tmp.File("board.json"), MakeGridBoard(g));
+  const std::string yaml2 = tmp.File("camera2.yaml");
+  ASSERT_EQ(RunCommand(vipcap + " calib camera " + tmp.File("views") +
+                           " --board apriltag-grid --board-json " + tmp.File("board.json") +
+                           " --quiet --out " + yaml2,
+                       &out),
+            0)
+      << out;
+  const CameraIntrinsics intr2 = ReadCameraYaml(yaml2);
+  EXPECT_NEAR(intr2.fx(), intr.fx(), 1e-6);
+  EXPECT_NEAR(intr2.cy(), intr.cy(), 1e-6);
+  ExpectContains(testing::ReadFileBytes(yaml2), {"tag_layout:", "board.json", "num_tags: 30"});
+
+  // The views as a video (MJPG/AVI), every frame: views named by frame.
+  const std::string video = tmp.File("calib.avi");
+  {
+    cv::VideoWriter writer(video, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10.0,
+                           cv::Size(640, 480), true);
+    ASSERT_TRUE(writer.isOpened());
+    for (const cv::Mat& f : views.frames) {
+      cv::Mat bgr;
+      cv::cvtColor(f, bgr, cv::COLOR_GRAY2BGR);
+      writer.write(bgr);
+    }
+  }
+  const std::string yaml3 = tmp.File("camera3.yaml");
+  ASSERT_EQ(RunCommand(vipcap + " calib camera " + video + grid + "--every 1 --out " + yaml3,
+                       &out),
+            0)
+      << out;
+  ExpectContains(out, {"6 views", "image 6/6 calib.avi#frame 5: board found", "6/6 views"});
+  EXPECT_NEAR(ReadCameraYaml(yaml3).fx(), 520.0, 5.2) << out;
+}
+
+TEST(CalibCliTest, VideoAndBoardOptionErrors) {
+  VIPCAP_REQUIRE_BINARY();
+  TempDir tmp;
+  const std::string yaml = tmp.File("camera.yaml");
+  std::string out;
+  // A video that does not exist: one line naming it.
+  EXPECT_NE(RunCommand(vipcap + " calib camera " + tmp.File("nope.mp4") +
+                           " --cols 9 --rows 6 --square 0.025 --out " + yaml,
+                       &out),
+            0);
+  EXPECT_EQ(CountLines(out), 1) << out;
+  ExpectContains(out, {"vipcap: error:", "nope.mp4", "no such video file"});
+  // A file with a video name that is no video (OpenCV's backends may log their own lines too).
+  testing::WriteFileBytes(tmp.File("junk.avi"), "not a video");
+  EXPECT_NE(RunCommand(vipcap + " calib camera " + tmp.File("junk.avi") +
+                           " --cols 9 --rows 6 --square 0.025 --out " + yaml,
+                       &out),
+            0);
+  ExpectContains(out, {"vipcap: error: " + tmp.File("junk.avi") + ": "});
+
+  cv::imwrite(tmp.File("a.png"), cv::Mat(48, 64, CV_8UC1, cv::Scalar(128)));
+  const std::string in = tmp.File("a.png") + " ";
+  struct Case {
+    std::string args;
+    std::vector<std::string> expected;
+  };
+  const std::vector<Case> cases = {
+      {"--board apriltag-grid --tag-cols 6 --tag-rows 5", {"--tag-size is missing"}},
+      {"--board apriltag-grid --tag-cols 6 --tag-rows 5 --tag-size 40",
+       {"tag size 40 m", "metres"}},
+      {"--board apriltag-grid --cols 9 --tag-cols 6 --tag-rows 5 --tag-size 0.04",
+       {"--cols", "belong to --board chessboard"}},
+      {"--cols 9 --rows 6 --square 0.025 --tag-size 0.04",
+       {"--tag-size", "belong to --board apriltag-grid"}},
+      {"--cols 9 --rows 6", {"a chessboard needs --cols, --rows", "--square"}},
+      {"--board apriltag-grid --tag-cols 6 --tag-rows 6 --tag-size 0.04 --family tag16h5",
+       {"ids up to 35", "30 codes"}},
+      {"--board apriltag-grid --board-json " + tmp.File("missing.json"), {"missing.json"}},
+      {"--board apriltag-grid --board-json " + tmp.File("x.json") + " --tag-cols 3",
+       {"either --board-json or --tag-cols"}},
+  };
+  testing::WriteFileBytes(tmp.File("x.json"), "{}");
+  for (const Case& c : cases) {
+    EXPECT_NE(RunCommand(vipcap + " calib camera " + in + c.args + " --out " + yaml, &out), 0)
+        << c.args;
+    EXPECT_EQ(CountLines(out), 1) << c.args << ": " << out;
+    ExpectContains(out, c.expected);
+    ExpectContains(out, {"vipcap: error:"});
+  }
+  EXPECT_FALSE(fs::exists(yaml));
 }
 
 }  // namespace

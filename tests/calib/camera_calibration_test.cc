@@ -11,6 +11,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 #include <random>
 
 #include "core/error.h"
@@ -179,12 +180,66 @@ TEST(CameraCalibrationOptionsTest, ChecksEveryField) {
   bad = o;
   bad.min_views = 1;
   EXPECT_FALSE(bad.Check(&problem));
+  // AprilTag grid: the tag size must be given, in metres; the ids must exist in the family.
   bad = o;
   bad.board = CalibrationBoardKind::kAprilTagGrid;
   EXPECT_FALSE(bad.Check(&problem));
-  ExpectContains(problem, {"AprilTag", "not supported yet"});
+  ExpectContains(problem, {"tag size", "--tag-size"});
+  CameraCalibrationOptions grid = bad;
+  grid.tag_size_m = 0.04;
+  grid.tag_spacing_m = 0.01;
+  EXPECT_TRUE(grid.Check(&problem)) << problem;
+  EXPECT_EQ(grid.BoardDescription(), "AprilTag grid 6×6 tag36h11, 40 mm tags, 10 mm gaps");
+  bad = grid;
+  bad.tag_size_m = 40.0;
+  EXPECT_FALSE(bad.Check(&problem));
+  ExpectContains(problem, {"metres", "0.04"});
+  bad = grid;
+  bad.tag_spacing_m = 3.0;  // over 1 m: a unit slip
+  EXPECT_FALSE(bad.Check(&problem));
+  ExpectContains(problem, {"gap", "Kalibr"});
+  bad = grid;
+  bad.tag_family = "tag16h5";  // 30 codes: a 6×6 grid needs ids 0 … 35
+  EXPECT_FALSE(bad.Check(&problem));
+  ExpectContains(problem, {"ids up to 35", "tag16h5", "30 codes"});
+  bad = grid;
+  bad.tag_family = "tag99h9";
+  EXPECT_FALSE(bad.Check(&problem));
+  ExpectContains(problem, {"tag99h9", "tag36h11"});
+  bad = grid;
+  bad.min_tags = 37;
+  EXPECT_FALSE(bad.Check(&problem));
+  bad = grid;  // an explicit layout off the z = 0 plane
+  bad.tag_layout[0] = {Eigen::Vector3d(0, 0, 0.1), Eigen::Vector3d(1, 0, 0.1),
+                       Eigen::Vector3d(1, 1, 0.1), Eigen::Vector3d(0, 1, 0.1)};
+  bad.tag_layout_source = "board.json";
+  bad.min_tags = 1;
+  EXPECT_FALSE(bad.Check(&problem));
+  ExpectContains(problem, {"board.json", "tag 0", "planar", "z = 0"});
   // Invalid options are a programmer error in the library call.
   EXPECT_THROW(CalibrateCameraFromImages({"x.png"}, bad), Error);
+}
+
+// The grid's tags: ids row-major, libapriltag's corner order (bottom-left, bottom-right,
+// top-right, top-left with y down), pitch = size + gap.
+TEST(CameraCalibrationTest, AprilTagGridLayout) {
+  CameraCalibrationOptions o;
+  o.board = CalibrationBoardKind::kAprilTagGrid;
+  o.tag_cols = 3;
+  o.tag_rows = 2;
+  o.tag_size_m = 0.04;
+  o.tag_spacing_m = 0.01;
+  o.tag_first_id = 5;
+  const CalibrationTagLayout layout = AprilTagBoardLayout(o);
+  ASSERT_EQ(layout.size(), 6u);
+  EXPECT_EQ(layout.begin()->first, 5);
+  EXPECT_EQ(layout.rbegin()->first, 10);
+  const auto& first = layout.at(5);
+  EXPECT_NEAR((first[3] - Eigen::Vector3d(0, 0, 0)).norm(), 0.0, 1e-15);        // top-left
+  EXPECT_NEAR((first[0] - Eigen::Vector3d(0, 0.04, 0)).norm(), 0.0, 1e-15);     // bottom-left
+  EXPECT_NEAR((first[1] - Eigen::Vector3d(0.04, 0.04, 0)).norm(), 0.0, 1e-15);  // bottom-right
+  EXPECT_NEAR((layout.at(6)[3] - Eigen::Vector3d(0.05, 0, 0)).norm(), 0.0, 1e-15);  // next in row
+  EXPECT_NEAR((layout.at(8)[3] - Eigen::Vector3d(0, 0.05, 0)).norm(), 0.0, 1e-15);  // next row
 }
 
 TEST(CameraCalibrationTest, BoardCornersAreInFindChessboardOrder) {
@@ -369,6 +424,100 @@ TEST(CameraCalibrationTest, RecoversKnownIntrinsicsFromSyntheticViewsAndRejectsN
     max_rev = std::max(max_rev, (v0.corners_in_image[i] - e_rev).norm());
   }
   EXPECT_LT(std::min(max_fwd, max_rev), 0.2);  // px
+}
+
+// Writes images (grey or colour) as an MJPG/AVI video, 10 fps.
+void WriteVideo(const std::string& path, const std::vector<cv::Mat>& frames) {
+  cv::VideoWriter writer(path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 10.0,
+                         frames.front().size(), true);
+  ASSERT_TRUE(writer.isOpened()) << "OpenCV cannot write MJPG/AVI";
+  for (const cv::Mat& f : frames) {
+    cv::Mat bgr;
+    if (f.channels() == 1) {
+      cv::cvtColor(f, bgr, cv::COLOR_GRAY2BGR);
+    } else {
+      bgr = f;
+    }
+    writer.write(bgr);
+  }
+}
+
+// The synthetic views of CalibratesSyntheticBoard, as frames of one MJPG video with two
+// board-less frames among them (frames 3 and 7). The tolerance is that test's 1 %: its
+// measured errors are ≤ 0.06 % at 0.05 px RMS; MJPG at quality 95 adds compression noise of
+// a few hundredths of a pixel to the corners (RMS asserted < 0.3 px), and the intrinsics'
+// error grows linearly with corner noise, so 1 % keeps a margin of more than 5×.
+TEST(CameraCalibrationTest, CalibratesFromAVideo) {
+  TempDir tmp;
+  const SyntheticCamera cam;
+  CameraCalibrationOptions o;
+  const SyntheticViews truth = WriteSyntheticViews(cam, o, 10, tmp.path());
+  ASSERT_EQ(truth.paths.size(), 10u);
+  std::vector<cv::Mat> frames;
+  for (size_t i = 0; i < truth.paths.size(); ++i) {
+    if (frames.size() == 3 || frames.size() == 7) {
+      frames.push_back(cv::imread(WriteNoBoardImage(tmp.File("none.png"), cam.size),
+                                  cv::IMREAD_GRAYSCALE));
+    }
+    frames.push_back(cv::imread(truth.paths[i], cv::IMREAD_GRAYSCALE));
+  }
+  ASSERT_EQ(frames.size(), 12u);
+  const std::string video = tmp.File("calib.avi");
+  WriteVideo(video, frames);
+
+  CalibrationInputOptions every;
+  every.video_every = 1;
+  const std::vector<CalibrationImage> views = ListCalibrationViews({video}, every);
+  ASSERT_EQ(views.size(), 12u);
+  EXPECT_EQ(views[5].name, "calib.avi#frame 5");
+  EXPECT_EQ(views[5].video_frame, 5);
+  const CameraCalibrationResult r = CalibrateCamera(views, o);
+  EXPECT_EQ(r.num_used(), 10) << r.BriefReport();
+  EXPECT_EQ(r.RejectedNames(),
+            (std::vector<std::string>{"calib.avi#frame 3", "calib.avi#frame 7"}));
+  EXPECT_EQ(r.views[3].rejection, "no 9×6 chessboard found");
+  EXPECT_LT(r.rms_px, 0.3) << r.BriefReport();
+  EXPECT_NEAR(r.camera_matrix(0, 0), cam.k(0, 0), 0.01 * cam.k(0, 0)) << r.BriefReport();
+  EXPECT_NEAR(r.camera_matrix(1, 1), cam.k(1, 1), 0.01 * cam.k(1, 1));
+  EXPECT_NEAR(r.camera_matrix(0, 2), cam.k(0, 2), 0.01 * cam.k(0, 0));
+  EXPECT_NEAR(r.camera_matrix(1, 2), cam.k(1, 2), 0.01 * cam.k(1, 1));
+  EXPECT_NEAR(r.distortion[0], -0.10, 0.02);
+
+  // The YAML names the frames, and the rejection reasons.
+  WriteCameraCalibrationYaml(tmp.File("camera.yaml"), r, o);
+  ExpectContains(testing::ReadFileBytes(tmp.File("camera.yaml")),
+                 {"\"calib.avi#frame 3\"", "rejection_reasons", "no 9×6 chessboard found"});
+}
+
+// Sampling: every N-th frame, or automatically at most max_video_views frames spread evenly.
+TEST(CameraCalibrationTest, VideoSampling) {
+  TempDir tmp;
+  std::vector<cv::Mat> frames(25, cv::Mat(48, 64, CV_8UC3, cv::Scalar(100, 100, 100)));
+  const std::string video = tmp.File("v.mp4.avi");
+  WriteVideo(video, frames);
+  auto frames_of = [&](int every, int max_views) {
+    CalibrationInputOptions in;
+    in.video_every = every;
+    in.max_video_views = max_views;
+    std::vector<int> f;
+    for (const CalibrationImage& v : ListCalibrationViews({video}, in)) f.push_back(v.video_frame);
+    return f;
+  };
+  EXPECT_EQ(frames_of(10, 40), (std::vector<int>{0, 10, 20}));
+  EXPECT_EQ(frames_of(0, 5), (std::vector<int>{0, 5, 10, 15, 20}));      // N = ceil(25 / 5)
+  EXPECT_EQ(frames_of(0, 40).size(), 25u);                                  // N = 1
+  EXPECT_EQ(frames_of(1, 3), (std::vector<int>{0, 12, 24}));              // thinned evenly
+  // A missing video names the file; images and videos mix.
+  ExpectContains(InputErrorOf([&] { ListCalibrationViews({tmp.File("gone.mov")}); }),
+                 {"gone.mov", "no such video file"});
+  const std::string png = WriteNoBoardImage(tmp.File("a.png"), cv::Size(64, 48));
+  CalibrationInputOptions in;
+  in.max_video_views = 2;
+  const std::vector<CalibrationImage> mixed = ListCalibrationViews({png, video}, in);
+  ASSERT_EQ(mixed.size(), 3u);
+  EXPECT_EQ(mixed[0].name, "a.png");
+  EXPECT_EQ(mixed[0].video_frame, -1);
+  EXPECT_EQ(mixed[2].name, "v.mp4.avi#frame 13");  // N = ceil(25 / 2)
 }
 
 TEST(CameraCalibrationTest, NoUsableViewsIsAnErrorNamingTheImages) {

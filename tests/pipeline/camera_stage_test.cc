@@ -12,6 +12,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
+#include "datasets/board.h"
 #include "datasets/capture.h"
 #include "datasets/evaluation.h"
 #include "datasets/result.h"
@@ -148,6 +149,53 @@ TEST_F(CameraStageTest, ErrorsNameTheProblem) {
     FAIL() << "no error";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("no valid camera pose"), std::string::npos) << e.what();
+  }
+}
+
+// Failure modes a user meets, each one clear error naming the file.
+TEST_F(CameraStageTest, TagsAbsentFromTheBoardIsNoValidFrame) {
+  // board.json lists ids the video never shows (every id + 300): no frame has a usable tag.
+  TempDir tmp;
+  const std::string copy = tmp.File("capture");
+  std::filesystem::copy(*folder_, copy, std::filesystem::copy_options::recursive);
+  const Capture capture = ReadCapture(copy);
+  Board board = ReadBoardJson(capture.Resolve(capture.board));
+  for (BoardTag& tag : board.tags) tag.id += 300;
+  WriteBoardJson(capture.Resolve(capture.board), board);
+  try {
+    RunCameraStage(capture, CameraStageOptions(), true);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    ::vipcap::testing::ExpectContains(e.what(),
+                                      {capture.ManifestPath(), "no valid camera pose", "apriltag"});
+  }
+}
+
+TEST_F(CameraStageTest, ColmapMissingIsAClearError) {
+  TempDir tmp;
+  const Capture capture = ReadCapture(*folder_);
+  CameraStageOptions o;
+  o.method = CameraMethod::kColmap;
+  o.work_folder = tmp.File("colmap");
+  o.colmap.colmap = tmp.File("no/such/colmap");
+  try {
+    RunCameraStage(capture, o, true);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    ::vipcap::testing::ExpectContains(e.what(), {tmp.File("no/such/colmap"), "not found"});
+  }
+  // A colmap that fails at its first step: the step, its exit code and its log are named.
+  const std::string fake = tmp.File("bin/colmap");
+  std::filesystem::create_directories(tmp.File("bin"));
+  std::ofstream(fake) << "#!/bin/sh\necho broken >&2\nexit 2\n";
+  std::filesystem::permissions(fake, std::filesystem::perms::owner_all);
+  o.colmap.colmap = fake;
+  try {
+    RunCameraStage(capture, o, true);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    ::vipcap::testing::ExpectContains(
+        e.what(), {"feature_extractor failed", "exit code 2", tmp.File("colmap/logs")});
   }
 }
 

@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <opencv2/calib3d.hpp>
+#include <iostream>
 #include <random>
 
 #include "test_util.h"
@@ -294,6 +295,119 @@ TEST(BoardPose, RenderedBoardEndToEnd) {
   tag36h11_destroy(family);
 }
 
+// The planar two-fold ambiguity. The mirror of a pose: the board plane (z = 0 of F^W) rotated
+// about the centroid c of its corners, in the camera frame, so that its normal n becomes
+// 2 (n·v) v − n with v = c / |c|: both poses image the corners almost alike when the board is
+// small in the image (weak perspective).
+Eigen::Matrix4d MirrorPose(const Eigen::Matrix4d& cam_from_world, const BoardLayout& layout) {
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& [id, corners] : layout) {
+    for (const Eigen::Vector3d& X : corners) centroid += X;
+  }
+  centroid /= 4.0 * layout.size();
+  const Eigen::Matrix3d R = cam_from_world.topLeftCorner<3, 3>();
+  const Eigen::Vector3d t = cam_from_world.topRightCorner<3, 1>();
+  const Eigen::Vector3d n = R * Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d c = R * centroid + t;
+  const Eigen::Vector3d v = c.normalized();
+  const Eigen::Matrix3d flip =
+      Eigen::Quaterniond::FromTwoVectors(n, 2.0 * n.dot(v) * v - n).toRotationMatrix();
+  Eigen::Matrix4d out = Eigen::Matrix4d::Identity();
+  out.topLeftCorner<3, 3>() = flip * R;
+  out.topRightCorner<3, 1>() = flip * (t - c) + c;
+  return out;
+}
+
+struct AmbiguitySweep {
+  int trials = 0, valid = 0, ambiguous = 0, mirror = 0;
+  double worst_valid_rotation_deg = 0;  // over valid estimates
+};
+
+// 2 × 3 tags of 8 cm, 1.5–3 m from a 320 × 240 camera (f = 300 px: each tag 8–16 px), within
+// 30° of fronto-parallel, 0.5 px corner noise (a small board in a small image, as in
+// `vipcap synth`'s default renders): the two planar solutions often fit alike.
+AmbiguitySweep RunAmbiguitySweep(const BoardPoseOptions& options, uint32_t seed, int trials) {
+  const BoardLayout layout = GridLayout(2, 3, 0.08, 0.02);
+  Eigen::Matrix3d K;
+  K << 300, 0, 159.5, 0, 300, 119.5, 0, 0, 1;
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> noise(0.0, 0.5);
+  std::uniform_real_distribution<double> distance(1.5, 3.0);
+  AmbiguitySweep sweep;
+  for (int trial = 0; trial < trials; ++trial) {
+    const Eigen::Matrix4d truth =
+        RandomCamFromWorld(Eigen::Vector3d(0.15, 0.1, 0), distance(rng), 30, &rng);
+    const Eigen::Matrix4d mirror = MirrorPose(truth, layout);
+    std::vector<AprilTagDetection> detections = Project(layout, truth, K, Eigen::VectorXd());
+    for (AprilTagDetection& d : detections) {
+      for (Eigen::Vector2d& c : d.corners_in_image) c += Eigen::Vector2d(noise(rng), noise(rng));
+    }
+    const BoardPose pose = EstimateBoardPose(detections, layout, K, Eigen::VectorXd(), options);
+    ++sweep.trials;
+    if (!pose.valid) {
+      if (pose.reason.find("ambiguous planar pose") != std::string::npos) ++sweep.ambiguous;
+      continue;
+    }
+    ++sweep.valid;
+    const double to_truth = RotationErrorDeg(pose.cam_from_world, truth);
+    if (to_truth > RotationErrorDeg(pose.cam_from_world, mirror)) ++sweep.mirror;
+    sweep.worst_valid_rotation_deg = std::max(sweep.worst_valid_rotation_deg, to_truth);
+  }
+  return sweep;
+}
+
+TEST(BoardPose, PlanarAmbiguityIsInvalidNeverTheMirror) {
+  // Without the test (ratio 1: the better-fitting solution is always taken) the sweep does
+  // return mirror poses: the case exhibits the ambiguity.
+  BoardPoseOptions take_better;
+  take_better.ambiguity_rms_ratio = 1.0;
+  const AmbiguitySweep before = RunAmbiguitySweep(take_better, 31, 200);
+  // With the default ratio: every valid pose is the true one, never the mirror.
+  const AmbiguitySweep after = RunAmbiguitySweep(BoardPoseOptions(), 31, 200);
+  std::cout << "[measured] ambiguity sweep, ratio 1: " << before.valid << "/" << before.trials
+            << " valid, " << before.mirror << " mirror; default: " << after.valid << "/"
+            << after.trials << " valid, " << after.ambiguous << " ambiguous, " << after.mirror
+            << " mirror, worst valid rotation " << after.worst_valid_rotation_deg << " deg\n";
+  EXPECT_GT(before.mirror, 0);
+  EXPECT_EQ(after.mirror, 0);
+  EXPECT_GT(after.ambiguous, 0);
+  EXPECT_GT(after.valid, 0);
+  EXPECT_EQ(after.valid + after.ambiguous, after.trials);
+}
+
+TEST(BoardPose, WellConditionedPlanarBoardStaysValid) {
+  // A well-conditioned board (3 × 4 tags of 12 cm at 1.2 m, 1280 × 720, 0.3 px noise): the
+  // mirror fits far worse, the frame stays valid with the true pose.
+  const BoardLayout layout = GridLayout(3, 4, 0.12, 0.03);
+  const Eigen::Matrix3d K = TestK();
+  std::mt19937 rng(41);
+  std::normal_distribution<double> noise(0.0, 0.3);
+  for (int trial = 0; trial < 5; ++trial) {
+    SCOPED_TRACE(trial);
+    const Eigen::Matrix4d truth = RandomCamFromWorld(kBoardCentre, 1.2, 35, &rng);
+    std::vector<AprilTagDetection> detections = Project(layout, truth, K, Eigen::VectorXd());
+    for (AprilTagDetection& d : detections) {
+      for (Eigen::Vector2d& c : d.corners_in_image) c += Eigen::Vector2d(noise(rng), noise(rng));
+    }
+    const BoardPose pose = EstimateBoardPose(detections, layout, K, Eigen::VectorXd());
+    ASSERT_TRUE(pose.valid) << pose.reason;
+    EXPECT_TRUE(pose.planar);
+    EXPECT_LT(RotationErrorDeg(pose.cam_from_world, truth), 0.3);
+    // The mirror fits far worse than the noise: ≥ 5× the RMS here.
+    if (pose.mirror_angle_deg > 0.5) {
+      EXPECT_GT(pose.mirror_rms_px, 5 * pose.rms_reprojection_px);
+    }
+  }
+  // A two-plane board is not planar: no mirror is evaluated.
+  const BoardLayout two = TwoPlaneLayout(3, 4, 0.12, 0.03);
+  const Eigen::Matrix4d truth = RandomCamFromWorld(Eigen::Vector3d(0.3, 0.45, -0.2), 1.2, 30, &rng);
+  const BoardPose pose = EstimateBoardPose(Project(two, truth, K, Eigen::VectorXd()), two, K,
+                                           Eigen::VectorXd());
+  ASSERT_TRUE(pose.valid) << pose.reason;
+  EXPECT_FALSE(pose.planar);
+  EXPECT_EQ(pose.mirror_rms_px, -1.0);
+}
+
 TEST(BoardPose, IsDeterministic) {
   const BoardLayout layout = GridLayout(2, 3, 0.1, 0.02);
   const Eigen::Matrix3d K = TestK();
@@ -378,6 +492,16 @@ TEST(BoardPose, OptionsCheck) {
   ::vipcap::testing::ExpectContains(problem, {"ransac_threshold_px"});
   o = BoardPoseOptions();
   o.ransac_probability = 1.0;
+  EXPECT_FALSE(o.Check(&problem));
+  o = BoardPoseOptions();
+  o.ambiguity_rms_ratio = 0.9;
+  EXPECT_FALSE(o.Check(&problem));
+  ::vipcap::testing::ExpectContains(problem, {"ambiguity_rms_ratio"});
+  o = BoardPoseOptions();
+  o.ambiguity_same_pose_deg = -1;
+  EXPECT_FALSE(o.Check(&problem));
+  o = BoardPoseOptions();
+  o.coplanar_tolerance = -1;
   EXPECT_FALSE(o.Check(&problem));
   o = BoardPoseOptions();
   o.huber_px = -1;

@@ -108,6 +108,33 @@ TEST(ColmapRunnerTest, FailingStepNamesExitCodeAndLog) {
                  {dir.File("work"), "already holds a COLMAP run"});
 }
 
+TEST(ColmapRunnerTest, TooFewRegisteredImagesNamesThem) {
+  TempDir dir;
+  const std::string images = FakeImages(dir);
+  // The "mapper" writes a text model registering only a.JPG of the two images.
+  FakeColmap(dir,
+             "[ \"$1\" = mapper ] || exit 0\n"
+             "out=\"\"; prev=\"\"\n"
+             "for a in \"$@\"; do [ \"$prev\" = --output_path ] && out=\"$a\"; prev=\"$a\"; done\n"
+             "mkdir -p \"$out/0\"\n"
+             "echo '1 PINHOLE 640 480 500 500 320 240' > \"$out/0/cameras.txt\"\n"
+             "printf '1 1 0 0 0 0 0 1 1 a.JPG\\n\\n' > \"$out/0/images.txt\"\n"
+             ": > \"$out/0/points3D.txt\"\n"
+             "exit 0");
+  ScopedEnv path("PATH", dir.File("bin") + ":/usr/bin:/bin");
+  ColmapRunnerOptions options;
+  options.quiet = true;
+  options.min_registered_fraction = 0.75;
+  ExpectContains(ErrorOf([&] { RunColmap(images, dir.File("work"), options); }),
+                 {"registered only 1 of 2 images", "50% < minimum 75%", "not registered: sub/b.png",
+                  dir.File("work/logs/3_mapper.log")});
+  // At 50 % the same model is accepted and read back.
+  options.min_registered_fraction = 0.5;
+  const ColmapRunSummary run = RunColmap(images, dir.File("work2"), options);
+  EXPECT_EQ(run.registered, (std::vector<std::string>{"a.JPG"}));
+  EXPECT_EQ(run.unregistered, (std::vector<std::string>{"sub/b.png"}));
+}
+
 TEST(ColmapRunnerTest, PassesHeadlessCpuAndFixedIntrinsicsFlags) {
   TempDir dir;
   const std::string images = FakeImages(dir);
