@@ -175,20 +175,40 @@ void InitializeFromOrientations(const BodySetup& setup, const SipMeasurements& m
   }
 }
 
+namespace {
+
+void CheckHeadingCovers(const HeadingDrift* heading, int num_sensors, int num_frames) {
+  if (heading == nullptr) return;
+  std::string problem;
+  VIPCAP_CHECK(heading->Check(&problem), "HeadingDrift: ", problem);
+  VIPCAP_CHECK(heading->num_sensors() == num_sensors && heading->num_frames == num_frames,
+               "HeadingDrift has ", heading->num_sensors(), " sensors and ", heading->num_frames,
+               " frames; measurements ", num_sensors, " and ", num_frames);
+}
+
+}  // namespace
+
 int AddOrientationTerms(const KinematicsCache& cache, const SipMeasurements& m,
-                        double sigma_rad, BodySequence* state, ceres::Problem* problem) {
+                        double sigma_rad, BodySequence* state, ceres::Problem* problem,
+                        HeadingDrift* heading) {
   const BodySetup& setup = cache.setup();
+  CheckHeadingCovers(heading, setup.num_sensors(), m.num_frames);
   int added = 0;
   for (int s = 0; s < setup.num_sensors(); ++s) {
-    if (setup.bone_joints[s].empty()) continue;
+    // With heading the knots are observed even when the bone's chain has no active joint.
+    if (setup.bone_joints[s].empty() && heading == nullptr) continue;
     for (int t = 0; t < m.num_frames; ++t) {
       if (!m.valid[s][t]) continue;
+      HeadingRef ref;
+      if (heading != nullptr) ref = MakeHeadingRef(heading, s, t);
       auto* cost = new OrientationCost(&cache, t, s, m.global_from_sensor[s][t],
-                                       m.bone_from_sensor[s], sigma_rad);
+                                       m.bone_from_sensor[s], sigma_rad,
+                                       heading != nullptr ? &ref : nullptr);
       std::vector<double*> blocks;
       for (const KinematicsCache::BlockRef& r : cost->blocks()) {
         blocks.push_back(state->joint_at(r.frame, r.joint));
       }
+      for (double* knot : cost->heading_blocks()) blocks.push_back(knot);
       problem->AddResidualBlock(cost, nullptr, blocks);
       ++added;
     }
@@ -198,19 +218,24 @@ int AddOrientationTerms(const KinematicsCache& cache, const SipMeasurements& m,
 
 int AddAccelerationTerms(const KinematicsCache& cache, const SipMeasurements& m,
                          double sigma_mps2, bool with_translation, BodySequence* state,
-                         ceres::Problem* problem) {
+                         ceres::Problem* problem, HeadingDrift* heading) {
   const BodySetup& setup = cache.setup();
+  CheckHeadingCovers(heading, setup.num_sensors(), m.num_frames);
   int added = 0;
   for (int s = 0; s < setup.num_sensors(); ++s) {
-    if (setup.vertex_joints[s].empty() && !with_translation) continue;
+    if (setup.vertex_joints[s].empty() && !with_translation && heading == nullptr) continue;
     for (int t = 1; t + 1 < m.num_frames; ++t) {
       if (!m.valid[s][t]) continue;
+      HeadingRef ref;
+      if (heading != nullptr) ref = MakeHeadingRef(heading, s, t);
       auto* cost = new AccelerationCost(&cache, t, s, m.acc_in_global[s][t], m.rate_hz,
-                                        sigma_mps2, with_translation);
+                                        sigma_mps2, with_translation,
+                                        heading != nullptr ? &ref : nullptr);
       std::vector<double*> blocks;
       for (const KinematicsCache::BlockRef& r : cost->blocks()) {
         blocks.push_back(r.joint < 0 ? state->trans_at(r.frame) : state->joint_at(r.frame, r.joint));
       }
+      for (double* knot : cost->heading_blocks()) blocks.push_back(knot);
       problem->AddResidualBlock(cost, nullptr, blocks);
       ++added;
     }
@@ -250,6 +275,30 @@ int AddTranslationSmoothnessTerms(double rate_hz, double sigma_mps, BodySequence
     problem->AddResidualBlock(TranslationSmoothnessTerm::Create(rate_hz, sigma_mps), nullptr,
                               state->trans_at(t), state->trans_at(t + 1));
     ++added;
+  }
+  return added;
+}
+
+int AddHeadingDriftTerms(double smooth_sigma_rad, double prior_sigma_rad, HeadingDrift* drift,
+                         ceres::Problem* problem) {
+  VIPCAP_CHECK(drift != nullptr, "AddHeadingDriftTerms: null drift");
+  VIPCAP_CHECK(smooth_sigma_rad > 0.0, "smooth_sigma_rad must be > 0, got ", smooth_sigma_rad);
+  std::string why;
+  VIPCAP_CHECK(drift->Check(&why), "HeadingDrift: ", why);
+  int added = 0;
+  for (std::vector<double>& k : drift->knots) {
+    const int K = static_cast<int>(k.size());
+    for (int i = 1; i + 1 < K; ++i) {
+      problem->AddResidualBlock(HeadingSmoothnessTerm::Create(smooth_sigma_rad), nullptr,
+                                &k[i - 1], &k[i], &k[i + 1]);
+      ++added;
+    }
+    if (prior_sigma_rad > 0.0) {
+      for (int i = 0; i < K; ++i) {
+        problem->AddResidualBlock(HeadingPriorTerm::Create(prior_sigma_rad), nullptr, &k[i]);
+        ++added;
+      }
+    }
   }
   return added;
 }

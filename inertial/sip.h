@@ -25,6 +25,7 @@
 #include "inertial/body_kinematics.h"
 #include "inertial/body_sequence.h"
 #include "inertial/calibration.h"
+#include "inertial/heading_drift.h"
 #include "inertial/imu_data.h"
 #include "inertial/pose_prior.h"
 
@@ -110,10 +111,19 @@ void InitializeFromOrientations(const BodySetup& setup, const SipMeasurements& m
 
 // Builders (SIP and the fusion add the same terms to their own problem). The problem must have
 // been created with cache as its evaluation callback. Return the number of residual blocks.
+// heading (VIP, inertial/heading_drift.h): null = SIP's terms; else every term's measurement
+// is corrected by the sensor's δ(t) and its knots (size-1 blocks inside *heading, which must
+// outlive the problem) are parameters of the term; heading must cover m.num_frames frames and
+// every sensor.
 int AddOrientationTerms(const KinematicsCache& cache, const SipMeasurements& m,
-                        double sigma_rad, BodySequence* state, ceres::Problem* problem);
+                        double sigma_rad, BodySequence* state, ceres::Problem* problem,
+                        HeadingDrift* heading = nullptr);
 int AddAccelerationTerms(const KinematicsCache& cache, const SipMeasurements& m,
                          double sigma_mps2, bool with_translation, BodySequence* state,
+                         ceres::Problem* problem, HeadingDrift* heading = nullptr);
+// Per sensor: HeadingSmoothnessTerm on every three consecutive knots (σ = smooth_sigma_rad,
+// > 0) and HeadingPriorTerm on every knot (σ = prior_sigma_rad; ≤ 0: no prior terms).
+int AddHeadingDriftTerms(double smooth_sigma_rad, double prior_sigma_rad, HeadingDrift* drift,
                          ceres::Problem* problem);
 int AddPosePriorTerms(const BodySetup& setup, const PosePrior& prior, double weight,
                       double limit_sigma_rad, BodySequence* state, ceres::Problem* problem);

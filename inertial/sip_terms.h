@@ -18,6 +18,20 @@
 // Translation smoothness (frames t, t+1; (m/s) / σ): r = (trans_{t+1} − trans_t) · rate / σ_v,
 //   the weak term that fixes the velocity an acceleration term cannot see.
 //
+// Heading drift (VIP; inertial/heading_drift.h), optional on both hand-derived costs: with a
+// HeadingRef the measurement is corrected by Ry(δ), δ = (1 − w)·knot0 + w·knot1 (rad):
+//   orientation:  r = Log(Rw_b · bone_from_sensor · global_from_sensorᵀ · Ry(δ)ᵀ) / σ_ori.
+//     δ → δ + ε right-multiplies the argument by Ry(ε)ᵀ = Exp(−ε e_y), and
+//     Log(Exp(r) Exp(v)) ≈ r + J_r(r)⁻¹ v, so ∂r/∂δ = −J_r(r)⁻¹ e_y / σ_ori (J_r⁻¹(r) = J_l⁻¹(−r));
+//     the joint Jacobians are unchanged (a joint perturbation multiplies from the left).
+//   acceleration (δ at the centre frame t): a' = Ry(δ)(a − g) + g = Ry(δ) a since g ∥ e_y, so
+//     r = (Δ²p · rate² − Ry(δ) a_t) / σ_acc and ∂r/∂δ = −e_y × (Ry(δ) a_t) / σ_acc.
+//   ∂/∂knot0 = (1 − w) ∂/∂δ, ∂/∂knot1 = w ∂/∂δ. The knot blocks (size 1) come after the
+//   kinematics blocks: blocks() lists the kinematics blocks only, and Evaluate hands
+//   KinematicsCache::Get() the leading blocks() .size() parameters (Get reads only as many
+//   parameters as refs), then reads δ from parameters[blocks().size()] (and [+1]).
+// Without a HeadingRef the costs and their blocks are exactly SIP's.
+//
 // The orientation and acceleration costs are hand-derived for speed and read the frame's
 // kinematics from a KinematicsCache; their autodiff twins (OrientationTwin, AccelerationTwin,
 // templated on the scalar, evaluating the body with body/lbs.h) are kept and the tests check
@@ -32,6 +46,7 @@
 #include "body/lbs.h"
 #include "core/rotation.h"
 #include "inertial/body_kinematics.h"
+#include "inertial/heading_drift.h"
 #include "inertial/pose_prior.h"
 
 namespace vipcap {
@@ -40,13 +55,18 @@ namespace vipcap {
 
 class OrientationCost : public ceres::CostFunction {
  public:
-  // Parameter blocks: the frame-t joint blocks of setup.bone_joints[sensor], in that order.
+  // Parameter blocks: the frame-t joint blocks of setup.bone_joints[sensor], in that order;
+  // then, with heading, heading->knot0 (1) and, if non-null, heading->knot1 (1). The HeadingRef
+  // is copied (its pointers are what the builder passes to Ceres).
   OrientationCost(const KinematicsCache* cache, int frame, int sensor,
                   const Eigen::Matrix3d& global_from_sensor, const Eigen::Matrix3d& bone_from_sensor,
-                  double sigma_rad);
+                  double sigma_rad, const HeadingRef* heading = nullptr);
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
+  // The kinematics blocks (joint refs), in parameter order; heading blocks follow them.
   const std::vector<KinematicsCache::BlockRef>& blocks() const { return refs_; }
+  // The heading knots after blocks(): knot0 (and knot1) pointers, or nothing without heading.
+  const std::vector<double*>& heading_blocks() const { return heading_blocks_; }
 
  private:
   const KinematicsCache* cache_;
@@ -54,18 +74,23 @@ class OrientationCost : public ceres::CostFunction {
   Eigen::Matrix3d target_;  // bone_from_sensor · global_from_sensorᵀ
   double inv_sigma_;
   std::vector<KinematicsCache::BlockRef> refs_;
+  std::vector<double*> heading_blocks_;
+  double heading_weight1_ = 0.0;  // w of knot1
 };
 
 class AccelerationCost : public ceres::CostFunction {
  public:
   // Parameter blocks: for k = t−1, t, t+1: the frame-k joint blocks of
-  // setup.vertex_joints[sensor], then (with_translation) the frame-k translation.
+  // setup.vertex_joints[sensor], then (with_translation) the frame-k translation; then, with
+  // heading (δ at frame t), heading->knot0 (1) and, if non-null, heading->knot1 (1).
   AccelerationCost(const KinematicsCache* cache, int frame, int sensor,
                    const Eigen::Vector3d& acc_in_global, double rate_hz, double sigma_mps2,
-                   bool with_translation);
+                   bool with_translation, const HeadingRef* heading = nullptr);
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
+  // The kinematics blocks (joint and translation refs), in parameter order; heading follows.
   const std::vector<KinematicsCache::BlockRef>& blocks() const { return refs_; }
+  const std::vector<double*>& heading_blocks() const { return heading_blocks_; }
 
  private:
   const KinematicsCache* cache_;
@@ -73,6 +98,8 @@ class AccelerationCost : public ceres::CostFunction {
   Eigen::Vector3d acc_;
   double rate2_, inv_sigma_;
   std::vector<KinematicsCache::BlockRef> refs_;
+  std::vector<double*> heading_blocks_;
+  double heading_weight1_ = 0.0;
 };
 
 // ---- Autodiff functors ------------------------------------------------------------------------
@@ -153,6 +180,24 @@ struct OrientationTwin {
   }
 };
 
+// Orientation with heading over (pose 72, knot0 1, knot1 1): δ = (1 − weight1) knot0 +
+// weight1 knot1 (pass weight1 = 0 for a single knot; knot1 then only needs to be readable).
+struct OrientationHeadingTwin {
+  OrientationTwin base;
+  double weight1;
+  template <typename T>
+  bool operator()(const T* pose, const T* knot0, const T* knot1, T* residual) const {
+    std::vector<T> rest(base.setup->rest_joints.begin(), base.setup->rest_joints.end());
+    const RigidTransform<T> w = WorldFromJoint(*base.setup->model, base.bone, pose, rest.data(),
+                                               static_cast<const T*>(nullptr));
+    const T delta = (1.0 - weight1) * knot0[0] + weight1 * knot1[0];
+    const Mat3<T> e = w.rotation * base.target.cast<T>() * RotationAboutY(delta).transpose();
+    const Vec3<T> r = LogSO3(e);
+    for (int c = 0; c < 3; ++c) residual[c] = base.inv_sigma * r[c];
+    return true;
+  }
+};
+
 // Acceleration over three frames' 72-pose and 3-translation blocks (pose₀, trans₀, pose₁, …).
 struct AccelerationTwin {
   const BodySetup* setup;
@@ -169,6 +214,33 @@ struct AccelerationTwin {
     const Vec3<T> p2 = SkinVertex(*setup->model, vertex, pose2, betas.data(), nb, trans2);
     for (int c = 0; c < 3; ++c) {
       residual[c] = inv_sigma * ((p0[c] - 2.0 * p1[c] + p2[c]) * rate2 - acc[c]);
+    }
+    return true;
+  }
+};
+
+// Acceleration with heading: AccelerationTwin's blocks, then knot0 (1), knot1 (1); the
+// measurement is corrected as Ry(δ)(a − g) + g with g = (0, −gravity, 0) (written out, not
+// simplified, so the test checks the simplification the hand cost uses).
+struct AccelerationHeadingTwin {
+  AccelerationTwin base;
+  double weight1;
+  double gravity = 9.81;
+  template <typename T>
+  bool operator()(const T* pose0, const T* trans0, const T* pose1, const T* trans1,
+                  const T* pose2, const T* trans2, const T* knot0, const T* knot1,
+                  T* residual) const {
+    std::vector<T> betas(base.setup->betas.begin(), base.setup->betas.end());
+    const int nb = static_cast<int>(betas.size());
+    const BodyModel& model = *base.setup->model;
+    const Vec3<T> p0 = SkinVertex(model, base.vertex, pose0, betas.data(), nb, trans0);
+    const Vec3<T> p1 = SkinVertex(model, base.vertex, pose1, betas.data(), nb, trans1);
+    const Vec3<T> p2 = SkinVertex(model, base.vertex, pose2, betas.data(), nb, trans2);
+    const T delta = (1.0 - weight1) * knot0[0] + weight1 * knot1[0];
+    const Vec3<T> g(T(0), T(-gravity), T(0));
+    const Vec3<T> a = RotationAboutY(delta) * (base.acc.cast<T>() - g) + g;
+    for (int c = 0; c < 3; ++c) {
+      residual[c] = base.inv_sigma * ((p0[c] - 2.0 * p1[c] + p2[c]) * base.rate2 - a[c]);
     }
     return true;
   }

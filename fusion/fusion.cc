@@ -1,0 +1,531 @@
+#include "fusion/fusion.h"
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <memory>
+
+#include <ceres/ceres.h>
+
+#include "core/error.h"
+#include "core/progress.h"
+#include "core/rotation.h"
+#include "fusion/camera_terms.h"
+#include "fusion/reprojection_cost.h"
+#include "inertial/body_kinematics.h"
+#include "inertial/sip_terms.h"
+
+namespace vipcap {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDeg = kPi / 180.0;
+
+double Seconds(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// Every person's kinematics cache as the problem's one evaluation callback.
+class CompositeCallback : public ceres::EvaluationCallback {
+ public:
+  explicit CompositeCallback(std::vector<KinematicsCache*> caches) : caches_(std::move(caches)) {}
+  void PrepareForEvaluation(bool evaluate_jacobians, bool new_evaluation_point) override {
+    for (KinematicsCache* c : caches_) c->PrepareForEvaluation(evaluate_jacobians, new_evaluation_point);
+  }
+
+ private:
+  std::vector<KinematicsCache*> caches_;
+};
+
+struct ReprojectionRecord {
+  int person, video_frame, state_frame, joint;
+  Eigen::Vector2d observed;
+  double confidence;
+};
+
+void SetCameraBlock(const Eigen::Matrix4d& cam_from_traj, double* block) {
+  const Eigen::Matrix3d r = cam_from_traj.topLeftCorner<3, 3>();
+  Eigen::Map<Eigen::Vector3d> omega(block), t(block + 3);
+  omega = LogSO3(r);
+  t = cam_from_traj.topRightCorner<3, 1>();
+}
+
+Eigen::Matrix4d CameraFromBlock(const double* block) {
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  m.topLeftCorner<3, 3>() = ExpSO3(Eigen::Vector3d(Eigen::Map<const Eigen::Vector3d>(block)));
+  m.topRightCorner<3, 1>() = Eigen::Map<const Eigen::Vector3d>(block + 3);
+  return m;
+}
+
+void SetSimBlock(const Similarity3& s, double* block) {
+  block[0] = std::log(s.scale);
+  Eigen::Map<Eigen::Vector3d> phi(block + 1), u(block + 4);
+  phi = LogSO3(s.rotation);
+  u = s.translation;
+}
+
+Similarity3 SimFromBlock(const double* block) {
+  Similarity3 s;
+  s.scale = std::exp(block[0]);
+  s.rotation = ExpSO3(Eigen::Vector3d(Eigen::Map<const Eigen::Vector3d>(block + 1)));
+  s.translation = Eigen::Map<const Eigen::Vector3d>(block + 4);
+  return s;
+}
+
+// Pixel of a world point through (cam, sim); false if behind the camera.
+bool ProjectWorld(const CameraModel& model, const double* cam, const double* sim,
+                  const Eigen::Vector3d& x_in_world, Eigen::Vector2d* pixel) {
+  const Similarity3 s = SimFromBlock(sim);
+  const Eigen::Matrix4d c = CameraFromBlock(cam);
+  const Eigen::Vector3d x_cam = c.topLeftCorner<3, 3>() * (s * x_in_world) + c.topRightCorner<3, 1>();
+  if (!(x_cam.z() > 1e-6)) return false;
+  *pixel = model.Project<double>(x_cam);
+  return true;
+}
+
+double OrientationRmsDeg(const BodySetup& setup, const SipMeasurements& m, const BodySequence& state,
+                         const HeadingDrift* heading) {
+  double sum = 0.0;
+  int n = 0;
+  FrameKinematics fk;
+  for (int t = 0; t < m.num_frames; ++t) {
+    ComputeFrameKinematics(setup, state.pose_at(t), state.trans_at(t), false, &fk);
+    for (int s = 0; s < setup.num_sensors(); ++s) {
+      if (!m.valid[s][t]) continue;
+      Eigen::Matrix3d measured = m.global_from_sensor[s][t];
+      if (heading) {
+        measured = ExpSO3(Eigen::Vector3d(0.0, heading->At(s, t), 0.0)) * measured;
+      }
+      const Eigen::Matrix3d est = fk.world_rotation[setup.sensors[s].bone] * m.bone_from_sensor[s];
+      sum += std::pow(LogSO3(Eigen::Matrix3d(est * measured.transpose())).norm() / kDeg, 2);
+      ++n;
+    }
+  }
+  return n ? std::sqrt(sum / n) : 0.0;
+}
+
+}  // namespace
+
+const char* CameraLinkName(CameraLink link) {
+  switch (link) {
+    case CameraLink::kWorld: return "world";
+    case CameraLink::kRigid: return "rigid";
+    case CameraLink::kSimilarity: return "similarity";
+  }
+  return "?";
+}
+
+bool FusionOptions::Check(std::string* problem) const {
+  auto fail = [&](const std::string& what) {
+    if (problem) *problem = what;
+    return false;
+  };
+  if (!(orientation_sigma_deg > 0)) return fail("orientation_sigma_deg must be > 0");
+  if (!(acceleration_sigma_mps2 > 0)) return fail("acceleration_sigma_mps2 must be > 0");
+  if (!(prior_weight >= 0)) return fail("prior_weight must be >= 0");
+  if (!(limit_sigma_rad > 0)) return fail("limit_sigma_rad must be > 0");
+  if (!(velocity_sigma_mps > 0)) return fail("velocity_sigma_mps must be > 0");
+  if (!(reprojection_sigma_px > 0)) return fail("reprojection_sigma_px must be > 0");
+  if (!(reprojection_huber > 0)) return fail("reprojection_huber must be > 0");
+  if (!(min_keypoint_confidence >= 0 && min_keypoint_confidence < 1))
+    return fail("min_keypoint_confidence must be in [0, 1)");
+  if (!(heading_knot_spacing_s > 0)) return fail("heading_knot_spacing_s must be > 0");
+  if (!(heading_smoothness_deg > 0)) return fail("heading_smoothness_deg must be > 0");
+  if (!(heading_prior_deg > 0)) return fail("heading_prior_deg must be > 0");
+  if (!(camera_rotation_sigma_deg > 0)) return fail("camera_rotation_sigma_deg must be > 0");
+  if (!(camera_position_sigma_m > 0)) return fail("camera_position_sigma_m must be > 0");
+  if (iterations < 0) return fail("iterations must be >= 0");
+  if (num_threads < 1) return fail("num_threads must be >= 1");
+  std::string sub;
+  if (!alignment.Check(&sub)) return fail("alignment." + sub);
+  return true;
+}
+
+std::string FusionSummary::BriefReport() const {
+  std::string s = StrCat("fusion: ", iterations, " iterations, cost ", initial_cost, " -> ",
+                         final_cost, ", ", solve_s, " s");
+  for (const auto& p : persons) {
+    s += StrCat("; ", p.id, ": 2D RMS ", p.reprojection_rms_px_initial, " -> ",
+                p.reprojection_rms_px, " px");
+  }
+  return s;
+}
+
+std::string FusionSummary::FullReport() const {
+  std::string s = alignment.BriefReport() + "\n" + BriefReport() + "\n";
+  s += StrCat("  ", termination, "; parameters ", num_parameters, ", residuals ", num_residuals,
+              ", setup ", setup_s, " s\n");
+  s += StrCat("  camera change: ", camera_rotation_change_rms_deg, " deg, ",
+              camera_position_change_rms_m, " m RMS\n");
+  for (const auto& p : persons) {
+    s += StrCat("  ", p.id, ": ", p.reprojection_terms, " 2D terms in ", p.frames_with_detection,
+                " frames, inlier RMS ", p.reprojection_inlier_rms_px, " px, orientation RMS ",
+                p.orientation_rms_deg, " deg, heading drift max ", p.heading_drift_max_deg,
+                " deg\n");
+  }
+  return s;
+}
+
+Eigen::Matrix4d MetricCamFromWorld(const Eigen::Matrix4d& cam_from_traj,
+                                   const Similarity3& traj_from_world) {
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  const Eigen::Matrix3d rc = cam_from_traj.topLeftCorner<3, 3>();
+  m.topLeftCorner<3, 3>() = rc * traj_from_world.rotation;
+  m.topRightCorner<3, 1>() =
+      (rc * traj_from_world.translation + cam_from_traj.topRightCorner<3, 1>()) /
+      traj_from_world.scale;
+  return m;
+}
+
+FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionCamera& camera,
+                         const PosePrior& prior, const FusionOptions& options, bool quiet) {
+  std::string problem_text;
+  VIPCAP_CHECK(options.Check(&problem_text), "FusionOptions: ", problem_text);
+  VIPCAP_CHECK(!persons.empty(), "fusion needs at least one person");
+  const int num_video = static_cast<int>(camera.cam_from_traj.size());
+  VIPCAP_CHECK(static_cast<int>(camera.valid.size()) == num_video, "camera valid size");
+  VIPCAP_CHECK(camera.video_rate_hz > 0.0, "video rate");
+  const int P = static_cast<int>(persons.size());
+  for (const FusionPerson& p : persons) {
+    VIPCAP_CHECK(p.setup != nullptr, p.id, ": no setup");
+    VIPCAP_CHECK(p.measurements.Check(p.setup->num_sensors(), &problem_text), p.id, ": ", problem_text);
+    VIPCAP_CHECK(p.initial.num_frames == p.measurements.num_frames, p.id, ": initial frames");
+    VIPCAP_CHECK(static_cast<int>(p.state_frame.size()) == num_video &&
+                     static_cast<int>(p.keypoints.size()) == num_video,
+                 p.id, ": per-video-frame arrays must have ", num_video, " entries");
+  }
+  const auto start = std::chrono::steady_clock::now();
+  FusionOutput out;
+  FusionSummary& summary = out.summary;
+
+  // ---- Stage 1: start from SIP.
+  out.states.reserve(P);
+  for (const FusionPerson& p : persons) out.states.push_back(p.initial);
+
+  // ---- Stage 2: camera link and translation offsets.
+  std::vector<AlignmentObservation> observations;
+  std::vector<std::vector<JointMatrix24>> sip_joints(P);
+  for (int p = 0; p < P; ++p) {
+    const FusionPerson& person = persons[p];
+    FrameKinematics fk;
+    sip_joints[p].assign(num_video, JointMatrix24::Zero());
+    for (int f = 0; f < num_video; ++f) {
+      const int t = person.state_frame[f];
+      if (t < 0 || t >= person.initial.num_frames) continue;
+      ComputeFrameKinematics(*person.setup, person.initial.pose_at(t), person.initial.trans_at(t),
+                             false, &fk);
+      for (int j = 0; j < kAlignmentJoints; ++j) sip_joints[p][f].row(j) = fk.joint_position[j].transpose();
+      if (!(person.keypoints[f].col(2).maxCoeff() > 0.0)) continue;
+      AlignmentObservation obs;
+      obs.person = p;
+      obs.video_frame = f;
+      obs.joints_in_world = sip_joints[p][f];
+      obs.keypoints = person.keypoints[f];
+      observations.push_back(obs);
+    }
+  }
+  const bool estimate_rotation = camera.link != CameraLink::kWorld;
+  const bool estimate_scale = camera.link == CameraLink::kSimilarity;
+  summary.alignment = AlignCameraToBodies(observations, P, camera.cam_from_traj, camera.valid,
+                                          camera.camera.camera_matrix, camera.camera.distortion,
+                                          estimate_rotation, estimate_scale, camera.video_rate_hz,
+                                          options.alignment);
+  if (!summary.alignment.ok) {
+    throw Error(StrCat("fusion: cannot link the camera to the IMU wearers: ",
+                       summary.alignment.reason));
+  }
+  Progress::Message("fusion", summary.alignment.BriefReport(), quiet);
+  // Offsets per video frame → per state frame (nearest video frame in time order).
+  for (int p = 0; p < P; ++p) {
+    const FusionPerson& person = persons[p];
+    const auto& off = summary.alignment.person_offset[p];
+    if (summary.alignment.person_observations[p] == 0) continue;
+    const int M = person.initial.num_frames;
+    std::vector<int> video_of_state(M, -1);
+    // Nearest video frame for each state frame: fill from the mapping, then spread.
+    for (int f = 0; f < num_video; ++f) {
+      const int t = person.state_frame[f];
+      if (t >= 0 && t < M) video_of_state[t] = f;
+    }
+    int last = -1;
+    for (int t = 0; t < M; ++t) {
+      if (video_of_state[t] >= 0) last = video_of_state[t];
+      else if (last >= 0) video_of_state[t] = last;
+    }
+    int next = -1;
+    for (int t = M - 1; t >= 0; --t) {
+      if (person.state_frame.empty()) break;
+      if (video_of_state[t] >= 0) next = video_of_state[t];
+      else if (next >= 0) video_of_state[t] = next;
+    }
+    for (int t = 0; t < M; ++t) {
+      const int f = video_of_state[t];
+      if (f < 0) continue;
+      Eigen::Map<Eigen::Vector3d>(out.states[p].trans_at(t)) += off[f];
+    }
+  }
+
+  // ---- Stage 3: the joint problem.
+  std::vector<std::unique_ptr<KinematicsCache>> caches;
+  std::vector<KinematicsCache*> cache_ptrs;
+  for (int p = 0; p < P; ++p) {
+    caches.push_back(std::make_unique<KinematicsCache>(*persons[p].setup, &out.states[p],
+                                                       options.num_threads));
+    cache_ptrs.push_back(caches.back().get());
+  }
+  CompositeCallback callback(cache_ptrs);
+  ceres::Problem::Options problem_options;
+  problem_options.evaluation_callback = &callback;
+  problem_options.loss_function_ownership = ceres::TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+
+  // Heading drift.
+  out.heading.clear();
+  for (int p = 0; p < P; ++p) {
+    const int spacing = std::max(
+        1, static_cast<int>(std::lround(options.heading_knot_spacing_s * persons[p].measurements.rate_hz)));
+    out.heading.push_back(HeadingDrift::Zero(persons[p].setup->num_sensors(),
+                                             persons[p].measurements.num_frames, spacing));
+  }
+
+  // Camera and similarity blocks.
+  std::vector<std::array<double, 6>> cam_blocks(num_video);
+  for (int f = 0; f < num_video; ++f) SetCameraBlock(camera.cam_from_traj[f], cam_blocks[f].data());
+  std::array<double, 7> sim_block;
+  SetSimBlock(summary.alignment.traj_from_world, sim_block.data());
+
+  // Reprojection records.
+  std::vector<ReprojectionRecord> records;
+  for (int p = 0; p < P; ++p) {
+    const FusionPerson& person = persons[p];
+    for (int f = 0; f < num_video; ++f) {
+      const int t = person.state_frame[f];
+      if (!camera.valid[f] || t < 0 || t >= person.initial.num_frames) continue;
+      for (int j = 0; j < kAlignmentJoints; ++j) {
+        const double conf = person.keypoints[f](j, 2);
+        if (!(conf >= options.min_keypoint_confidence) || conf <= 0.0) continue;
+        const Eigen::Vector2d px(person.keypoints[f](j, 0), person.keypoints[f](j, 1));
+        if (!px.allFinite()) continue;
+        // Joints whose position no parameter moves are still informative (translation, camera).
+        records.push_back({p, f, t, j, px, std::min(1.0, conf)});
+      }
+    }
+  }
+
+  // Inertial terms per person, with heading drift.
+  std::vector<bool> person_has_2d(P, false);
+  for (const auto& r : records) person_has_2d[r.person] = true;
+  for (int p = 0; p < P; ++p) {
+    const FusionPerson& person = persons[p];
+    BodySequence* state = &out.states[p];
+    const int M = person.measurements.num_frames;
+    for (int t = 0; t < M; ++t) {
+      for (int j : person.setup->ActiveJoints()) problem.AddParameterBlock(state->joint_at(t, j), 3);
+      problem.AddParameterBlock(state->trans_at(t), 3);
+    }
+    HeadingDrift* drift = options.estimate_heading_drift ? &out.heading[p] : nullptr;
+    AddOrientationTerms(*caches[p], person.measurements, options.orientation_sigma_deg * kDeg,
+                        state, &problem, drift);
+    AddAccelerationTerms(*caches[p], person.measurements, options.acceleration_sigma_mps2, true,
+                         state, &problem, drift);
+    AddPosePriorTerms(*person.setup, prior, options.prior_weight, options.limit_sigma_rad, state,
+                      &problem);
+    AddTranslationSmoothnessTerms(person.measurements.rate_hz, options.velocity_sigma_mps, state,
+                                  &problem);
+    if (drift) {
+      AddHeadingDriftTerms(options.heading_smoothness_deg * kDeg, options.heading_prior_deg * kDeg,
+                           drift, &problem);
+    }
+    if (!person_has_2d[p]) problem.SetParameterBlockConstant(state->trans_at(0));
+  }
+
+  // Reprojection terms.
+  std::vector<bool> cam_used(num_video, false);
+  const double huber = options.reprojection_huber;  // residuals are in σ units
+  std::vector<ceres::ResidualBlockId> reprojection_ids;
+  for (const ReprojectionRecord& r : records) {
+    // Weight by confidence: σ_eff = σ / √conf.
+    ceres::ResidualBlockId id = AddReprojectionTerm(
+        *caches[r.person], r.state_frame, r.joint, r.observed, r.confidence,
+        options.reprojection_sigma_px, &camera.camera, new ceres::HuberLoss(huber),
+        &out.states[r.person], cam_blocks[r.video_frame].data(), sim_block.data(), &problem);
+    reprojection_ids.push_back(id);
+    cam_used[r.video_frame] = true;
+  }
+
+  // Camera priors / constancy.
+  const double scale = summary.alignment.traj_from_world.scale;
+  for (int f = 0; f < num_video; ++f) {
+    if (!cam_used[f]) continue;
+    double* block = cam_blocks[f].data();
+    if (options.refine_camera) {
+      problem.AddResidualBlock(
+          CameraPriorTerm::Create(block, options.camera_rotation_sigma_deg * kDeg,
+                                  options.camera_position_sigma_m * scale),
+          nullptr, block);
+    } else {
+      problem.SetParameterBlockConstant(block);
+    }
+  }
+  if (!records.empty()) {
+    switch (camera.link) {
+      case CameraLink::kWorld:
+        problem.SetParameterBlockConstant(sim_block.data());
+        break;
+      case CameraLink::kRigid:
+        problem.SetManifold(sim_block.data(), new ceres::SubsetManifold(7, {0, 4, 5, 6}));
+        break;
+      case CameraLink::kSimilarity:
+        problem.SetManifold(sim_block.data(), new ceres::SubsetManifold(7, {4, 5, 6}));
+        break;
+    }
+  }
+
+  // Elimination order: the frames in time order (the system is banded in time), then the few
+  // blocks that couple long stretches of time: heading knots (each spans 2 knot intervals of
+  // frames) and the 7-block. Eliminating a knot early would make its whole span dense.
+  auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+  int max_group = 0;
+  for (int p = 0; p < P; ++p) {
+    BodySequence* state = &out.states[p];
+    for (int t = 0; t < state->num_frames; ++t) {
+      for (int j : persons[p].setup->ActiveJoints()) ordering->AddElementToGroup(state->joint_at(t, j), t);
+      ordering->AddElementToGroup(state->trans_at(t), t);
+    }
+    max_group = std::max(max_group, state->num_frames);
+  }
+  for (int f = 0; f < num_video; ++f) {
+    if (!cam_used[f]) continue;
+    int group = 0;
+    for (int p = 0; p < P; ++p) group = std::max(group, persons[p].state_frame[f]);
+    ordering->AddElementToGroup(cam_blocks[f].data(), std::max(0, group));
+  }
+  const int last_group = max_group + 1;
+  if (options.estimate_heading_drift) {
+    for (int p = 0; p < P; ++p) {
+      for (auto& knots : out.heading[p].knots) {
+        for (double& k : knots) {
+          if (problem.HasParameterBlock(&k)) ordering->AddElementToGroup(&k, last_group);
+        }
+      }
+    }
+  }
+  if (!records.empty()) ordering->AddElementToGroup(sim_block.data(), last_group);
+
+  // RMS of the reprojection residuals in pixels (before the loss).
+  auto reprojection_rms = [&](bool inliers_only, std::vector<double>* per_person,
+                              std::vector<double>* per_person_inlier) {
+    std::vector<double> sum(P, 0.0), sum_in(P, 0.0);
+    std::vector<int> n(P, 0), n_in(P, 0);
+    for (const ReprojectionRecord& r : records) {
+      FrameKinematics fk;
+      ComputeFrameKinematics(*persons[r.person].setup, out.states[r.person].pose_at(r.state_frame),
+                             out.states[r.person].trans_at(r.state_frame), false, &fk);
+      Eigen::Vector2d px;
+      if (!ProjectWorld(camera.camera, cam_blocks[r.video_frame].data(), sim_block.data(),
+                        fk.joint_position[r.joint], &px)) {
+        continue;
+      }
+      const double e2 = (px - r.observed).squaredNorm();
+      sum[r.person] += e2;
+      ++n[r.person];
+      const double sigma = options.reprojection_sigma_px / std::sqrt(r.confidence);
+      if (std::sqrt(e2) <= huber * sigma) {
+        sum_in[r.person] += e2;
+        ++n_in[r.person];
+      }
+    }
+    (void)inliers_only;
+    per_person->assign(P, 0.0);
+    if (per_person_inlier) per_person_inlier->assign(P, 0.0);
+    for (int p = 0; p < P; ++p) {
+      (*per_person)[p] = n[p] ? std::sqrt(sum[p] / n[p]) : 0.0;
+      if (per_person_inlier) (*per_person_inlier)[p] = n_in[p] ? std::sqrt(sum_in[p] / n_in[p]) : 0.0;
+    }
+  };
+  std::vector<double> rms_initial;
+  reprojection_rms(false, &rms_initial, nullptr);
+  summary.setup_s = Seconds(start);
+  Progress::Message("fusion", StrCat(records.size(), " 2D terms over ", P, " person(s), ",
+                                     problem.NumParameterBlocks(), " parameter blocks; solving"),
+                    quiet);
+
+  ceres::Solver::Options solver;
+  solver.minimizer_type = ceres::TRUST_REGION;
+  solver.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  solver.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  solver.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+  solver.linear_solver_ordering = ordering;
+  solver.num_threads = options.num_threads;
+  solver.max_num_iterations = options.iterations;
+  solver.logging_type = ceres::SILENT;
+  solver.minimizer_progress_to_stdout = options.verbose;
+  ceres::Solver::Summary ceres_summary;
+  const auto solve_start = std::chrono::steady_clock::now();
+  ceres::Solve(solver, &problem, &ceres_summary);
+  summary.solve_s = Seconds(solve_start);
+  if (ceres_summary.termination_type == ceres::FAILURE) {
+    throw Error(StrCat("fusion: Ceres failed: ", ceres_summary.message));
+  }
+  summary.iterations = ceres_summary.num_successful_steps + ceres_summary.num_unsuccessful_steps;
+  summary.initial_cost = ceres_summary.initial_cost;
+  summary.final_cost = ceres_summary.final_cost;
+  summary.termination = ceres_summary.message;
+  summary.num_parameters = ceres_summary.num_effective_parameters;
+  summary.num_residuals = ceres_summary.num_residuals;
+
+  // Outputs.
+  out.traj_from_world = SimFromBlock(sim_block.data());
+  out.cam_from_traj.resize(num_video);
+  out.cam_from_world.resize(num_video);
+  double rot2 = 0.0, pos2 = 0.0;
+  int changed = 0;
+  for (int f = 0; f < num_video; ++f) {
+    out.cam_from_traj[f] = cam_used[f] ? CameraFromBlock(cam_blocks[f].data()) : camera.cam_from_traj[f];
+    out.cam_from_world[f] = MetricCamFromWorld(out.cam_from_traj[f], out.traj_from_world);
+    if (cam_used[f]) {
+      const Eigen::Matrix3d r0 = camera.cam_from_traj[f].topLeftCorner<3, 3>();
+      const Eigen::Matrix3d r1 = out.cam_from_traj[f].topLeftCorner<3, 3>();
+      rot2 += std::pow(LogSO3(Eigen::Matrix3d(r1 * r0.transpose())).norm() / kDeg, 2);
+      const Eigen::Vector3d c0 = -r0.transpose() * camera.cam_from_traj[f].topRightCorner<3, 1>();
+      const Eigen::Vector3d c1 = -r1.transpose() * out.cam_from_traj[f].topRightCorner<3, 1>();
+      pos2 += ((c1 - c0) / out.traj_from_world.scale).squaredNorm();
+      ++changed;
+    }
+  }
+  if (changed) {
+    summary.camera_rotation_change_rms_deg = std::sqrt(rot2 / changed);
+    summary.camera_position_change_rms_m = std::sqrt(pos2 / changed);
+  }
+  std::vector<double> rms_final, rms_inlier;
+  reprojection_rms(false, &rms_final, &rms_inlier);
+  for (int p = 0; p < P; ++p) {
+    FusionPersonStats st;
+    st.id = persons[p].id;
+    std::vector<bool> frame_seen(num_video, false);
+    for (const auto& r : records) {
+      if (r.person != p) continue;
+      ++st.reprojection_terms;
+      frame_seen[r.video_frame] = true;
+    }
+    st.frames_with_detection = static_cast<int>(std::count(frame_seen.begin(), frame_seen.end(), true));
+    st.reprojection_rms_px_initial = rms_initial[p];
+    st.reprojection_rms_px = rms_final[p];
+    st.reprojection_inlier_rms_px = rms_inlier[p];
+    st.orientation_rms_deg = OrientationRmsDeg(*persons[p].setup, persons[p].measurements,
+                                               out.states[p],
+                                               options.estimate_heading_drift ? &out.heading[p] : nullptr);
+    double max_drift = 0.0;
+    for (const auto& knots : out.heading[p].knots) {
+      for (double k : knots) max_drift = std::max(max_drift, std::abs(k));
+    }
+    st.heading_drift_max_deg = max_drift / kDeg;
+    summary.persons.push_back(st);
+  }
+  Progress::Message("fusion", summary.BriefReport(), quiet);
+  return out;
+}
+
+}  // namespace vipcap

@@ -1,0 +1,147 @@
+// The joint stage of Video Inertial Poser (von Marcard et al., ECCV 2018): every wearer's poses
+// and translations at all IMU frames, their IMU heading drift, the camera of every video frame
+// and the link of the camera trajectory to the IMU world, optimised at once (docs/fusion.md).
+//
+//   E = Σ_p [ E_ori(θ_p, δ_p) + E_acc(θ_p, trans_p, δ_p) + E_prior(θ_p) + E_smooth(trans_p) ]   SIP's terms
+//     + Σ_p Σ_f Σ_j ρ(|r_2D(p, f, j)|²)        reprojection of SMPL joint j into the detection
+//                                              associated to p at video frame f (Huber ρ)
+//     + Σ_p Σ_s [ E_drift-smooth(δ_ps) + E_drift-prior(δ_ps) ]   heading drift knots
+//     + Σ_f E_camera-prior(cam_f)              the vision stage's pose as a prior
+//
+// One state: BodySequence per person (the same arrays SIP solves), HeadingDrift per person
+// (inertial/heading_drift.h), a 6-block (ω, t) per video frame: x_in_cam = Exp(ω) x_in_traj + t,
+// and one 7-block (log s, φ, u): x_in_traj = s Exp(φ) x_in_world + u (fusion/reprojection_cost.h).
+// The orientation, acceleration, prior and smoothness costs are SIP's own (inertial/sip_terms.h,
+// added by inertial/sip.h's builders), the orientation and acceleration ones with the heading
+// correction Ry(δ_s(t)).
+//
+// What the camera link leaves free (CameraLink):
+//   kWorld       the trajectory is in F^G already (a synthetic board in F^G, a reference
+//                trajectory): the 7-block is constant identity;
+//   kRigid       metric (AprilTag board of a real capture): rotation φ free; s = 1; u = 0 fixes
+//                the origin gauge (F^G's origin is arbitrary: IMUs have no position);
+//   kSimilarity  COLMAP without a board: s and φ free, u = 0.
+// The heading prior (σ = heading_prior_deg) fixes the remaining gauge: a rotation of the world
+// about gravity that every heading offset could absorb.
+//
+// Stages (SolveFusion):
+//   1. start: each person's SIP state (poses and translations) and zero heading drift;
+//   2. AlignCameraToBodies (fusion/camera_alignment.h): traj_from_world and each wearer's
+//      translation offset per frame from the detections;
+//   3. one Levenberg–Marquardt solve over everything (SPARSE_NORMAL_CHOLESKY, time-major order).
+// Frames with no detection keep only the IMU terms; a person with no detection at all keeps SIP's
+// translation gauge (frame 0 held).
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "core/similarity.h"
+#include "fusion/camera_alignment.h"
+#include "fusion/camera_model.h"
+#include "inertial/body_sequence.h"
+#include "inertial/heading_drift.h"
+#include "inertial/pose_prior.h"
+#include "inertial/sip.h"
+
+namespace vipcap {
+
+enum class CameraLink { kWorld, kRigid, kSimilarity };
+const char* CameraLinkName(CameraLink link);  // "world" / "rigid" / "similarity"
+
+// One wearer.
+struct FusionPerson {
+  std::string id;
+  const BodySetup* setup = nullptr;   // tracking sensors, shape
+  SipMeasurements measurements;       // calibrated, at the state rate (M frames)
+  BodySequence initial;               // SIP's solution (M frames)
+  std::vector<int> state_frame;       // per video frame: state frame at that time (−1: none)
+  std::vector<JointMatrix24> keypoints;  // per video frame: the associated detection in SMPL
+                                         // joint order (x px, y px, conf); conf 0 = none
+};
+
+struct FusionCamera {
+  CameraModel camera;                          // K, distortion, image size
+  std::vector<Eigen::Matrix4d> cam_from_traj;  // per video frame (N)
+  std::vector<bool> valid;                     // per video frame
+  CameraLink link = CameraLink::kRigid;
+  double video_rate_hz = 30.0;                 // Hz
+};
+
+struct FusionOptions {
+  // -- SIP's terms (same meaning and defaults as SipOptions)
+  double orientation_sigma_deg = 1.5;     // deg
+  double acceleration_sigma_mps2 = 0.5;   // m/s²
+  double prior_weight = 0.1;              // multiplies the prior's squared Mahalanobis distance
+  double limit_sigma_rad = 0.02;          // rad
+  double velocity_sigma_mps = 5.0;        // translation smoothness (m/s)
+  // -- Video
+  double reprojection_sigma_px = 4.0;     // detection noise std (px) at confidence 1
+  double reprojection_huber = 2.0;        // Huber threshold in σ units (> 0): outlier detections
+  double min_keypoint_confidence = 0.2;   // keypoints below are not used, in [0, 1)
+  // -- Heading drift (per sensor, piecewise linear in time)
+  // Off by default: on vipcap's synthetic captures (drift of a few degrees over seconds) the
+  // estimated knots wander by 10–20° and the poses get worse (docs/fusion.md, "Status").
+  bool estimate_heading_drift = false;
+  double heading_knot_spacing_s = 2.0;    // s between knots, > 0
+  double heading_smoothness_deg = 1.0;    // std of the knots' second difference (deg)
+  double heading_prior_deg = 30.0;        // std of each knot around 0 (deg): the gauge
+  // -- Camera
+  // Off by default: on the demo capture refining moved the AprilTag cameras away from the
+  // truth (1.5 cm / 0.2° → 4 cm / 2°) without improving the bodies (docs/fusion.md, "Status").
+  bool refine_camera = false;             // camera poses are parameters (else held)
+  double camera_rotation_sigma_deg = 0.5; // prior std around the vision estimate (deg)
+  double camera_position_sigma_m = 0.03;  // prior std of the centre (m; COLMAP: scaled by s)
+  // -- Solver
+  int iterations = 30;                    // LM iterations
+  int num_threads = 2;
+  bool verbose = false;                   // Ceres' per-iteration log on stderr
+  CameraAlignmentOptions alignment;       // stage 2
+  bool Check(std::string* problem = nullptr) const;
+};
+
+struct FusionPersonStats {
+  std::string id;
+  int reprojection_terms = 0;        // (frame, joint) residuals
+  int frames_with_detection = 0;     // video frames with ≥ 1 term
+  double reprojection_rms_px_initial = 0.0;  // over the terms, at the start of stage 3 (px)
+  double reprojection_rms_px = 0.0;          // at the solution (px)
+  double reprojection_inlier_rms_px = 0.0;   // terms within the Huber threshold (px)
+  double orientation_rms_deg = 0.0;          // with the estimated heading correction
+  double heading_drift_max_deg = 0.0;        // max |δ| over sensors and knots
+};
+
+struct FusionSummary {
+  CameraAlignment alignment;
+  int iterations = 0;
+  double initial_cost = 0.0, final_cost = 0.0;
+  double setup_s = 0.0, solve_s = 0.0;
+  std::string termination;
+  int num_parameters = 0, num_residuals = 0;
+  double camera_rotation_change_rms_deg = 0.0;  // refined vs vision estimate
+  double camera_position_change_rms_m = 0.0;    // (metric)
+  std::vector<FusionPersonStats> persons;
+  std::string BriefReport() const;
+  std::string FullReport() const;
+};
+
+struct FusionOutput {
+  std::vector<BodySequence> states;             // per person, M frames
+  std::vector<HeadingDrift> heading;            // per person
+  std::vector<Eigen::Matrix4d> cam_from_traj;   // refined, per video frame
+  Similarity3 traj_from_world;
+  std::vector<Eigen::Matrix4d> cam_from_world;  // metric, per video frame (F^G to camera)
+  FusionSummary summary;
+};
+
+// Throws Error for invalid options/inputs (programmer errors) and when the alignment fails
+// (its reason in the message). Progress "[fusion] ..." on stderr unless quiet.
+FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionCamera& camera,
+                         const PosePrior& prior, const FusionOptions& options, bool quiet = true);
+
+// cam_from_world (metric) of one frame: [R_c R_a | (R_c u + t_c) / s].
+Eigen::Matrix4d MetricCamFromWorld(const Eigen::Matrix4d& cam_from_traj,
+                                   const Similarity3& traj_from_world);
+
+}  // namespace vipcap
