@@ -14,6 +14,7 @@ void RegisterAllCommands(CLI::App& app, CommandRegistry& registry) {
   RegisterCalibCommands(app, registry);
   RegisterCameraCommand(app, registry);
   RegisterAssociateCommand(app, registry);
+  RegisterRunCommand(app, registry);
 }
 
 }  // namespace vipcap::apps

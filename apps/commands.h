@@ -31,5 +31,6 @@ void RegisterBenchCommands(CLI::App& app, CommandRegistry& registry);
 void RegisterCalibCommands(CLI::App& app, CommandRegistry& registry);
 void RegisterCameraCommand(CLI::App& app, CommandRegistry& registry);
 void RegisterAssociateCommand(CLI::App& app, CommandRegistry& registry);
+void RegisterRunCommand(CLI::App& app, CommandRegistry& registry);
 
 }  // namespace vipcap::apps

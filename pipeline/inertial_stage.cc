@@ -145,7 +145,8 @@ int FindCapturePerson(const Capture& capture, const std::string& person_id) {
 }
 
 InertialStageOutput RunInertialStage(const Capture& capture, const std::string& person_id,
-                                     const InertialStageOptions& options, bool quiet) {
+                                     const InertialStageOptions& options, bool quiet,
+                                     const BodySequence* given_state) {
   std::string why;
   if (!options.Check(&why)) throw Error(StrCat("inertial stage options: ", why));
   const int p = FindCapturePerson(capture, person_id);
@@ -238,7 +239,18 @@ InertialStageOutput RunInertialStage(const Capture& capture, const std::string& 
                                    setup.num_active(), " active joints"),
                     quiet);
   BodySequence state(M);
-  out.summary = SolveSip(setup, m, prior, options.sip, &state, /*initialize=*/true);
+  if (given_state != nullptr) {
+    if (given_state->num_frames != M) {
+      throw Error(StrCat("person '", person.id, "': the given state has ", given_state->num_frames,
+                         " frames, the IMU ", M));
+    }
+    state = *given_state;
+    out.summary.num_frames = M;
+    out.summary.num_sensors = setup.num_sensors();
+    out.summary.num_active_joints = setup.num_active();
+  } else {
+    out.summary = SolveSip(setup, m, prior, options.sip, &state, /*initialize=*/true);
+  }
   out.residuals = ComputeSipResidualStats(setup, m, state);
   Progress::Message(kStage, StrCat("orientation RMS ", out.residuals.orientation_rms_deg,
                                    " deg, acceleration RMS ", out.residuals.acceleration_rms_mps2,
@@ -254,55 +266,22 @@ InertialStageOutput RunInertialStage(const Capture& capture, const std::string& 
   for (size_t b = 0; b < person.betas.size() && static_cast<int>(b) < r.betas.cols(); ++b) {
     r.betas(0, b) = person.betas[b];
   }
-  PoseMatrix poses60(M, kSmplNumPoseParams);
-  RowMatrixX3d trans60(M, 3);
-  for (int t = 0; t < M; ++t) {
-    for (int i = 0; i < kSmplNumPoseParams; ++i) poses60(t, i) = state.pose_at(t)[i];
-    for (int c = 0; c < 3; ++c) trans60(t, c) = state.trans_at(t)[c];
-  }
   std::vector<bool> all_valid(M, true);
   for (int t = 0; t < M; ++t) {
     for (int s = 0; s < setup.num_sensors(); ++s) all_valid[t] = all_valid[t] && m.valid[s][t];
   }
   // Video frames (or the IMU frames themselves).
-  const bool video = capture.video.has_value();
-  const int N = video ? capture.video->num_frames : M;
-  const double t_last = t0 + (M - 1) / options.rate_hz;
+  const VideoSampling sampling = SampleVideoFrames(capture, t0, options.rate_hz, M);
+  const int N = static_cast<int>(sampling.img_frame_ids.size());
+  r.img_frame_ids = sampling.img_frame_ids;
   std::vector<bool> frame_valid(N);
-  for (int f = 0; f < N; ++f) {
-    int64_t id = f;
-    bool inside = true;
-    if (video) {
-      const double t = capture.VideoFrameTime(f);
-      inside = t >= t0 - 0.5 / options.rate_hz && t <= t_last + 0.5 / options.rate_hz;
-      id = std::clamp<int64_t>(std::llround((t - t0) * options.rate_hz), 0, M - 1);
-    }
-    r.img_frame_ids.push_back(id);
-    frame_valid[f] = inside && all_valid[id];
-  }
-  PoseMatrix poses(N, kSmplNumPoseParams);
-  RowMatrixX3d trans(N, 3);
-  JointPositionMatrix joints(N, 3 * kSmplNumJoints);
-  {
-    Progress progress(kStage, N, quiet);
-    FrameKinematics k;
-    for (int f = 0; f < N; ++f) {
-      const int id = static_cast<int>(r.img_frame_ids[f]);
-      poses.row(f) = poses60.row(id);
-      trans.row(f) = trans60.row(id);
-      ComputeFrameKinematics(setup, state.pose_at(id), state.trans_at(id), false, &k);
-      for (int j = 0; j < kSmplNumJoints; ++j) {
-        joints.block<1, 3>(f, 3 * j) = k.joint_position[j].transpose();
-      }
-      progress.Update(f + 1);
-    }
-    progress.Finish();
-  }
-  r.poses = {poses};
-  r.trans = {trans};
-  r.poses_60Hz = {poses60};
-  r.trans_60Hz = {trans60};
-  r.joint_positions = {joints};
+  for (int f = 0; f < N; ++f) frame_valid[f] = sampling.inside[f] && all_valid[r.img_frame_ids[f]];
+  PersonArrays arrays = StateArrays(setup, state, r.img_frame_ids, kStage, quiet);
+  r.poses = {arrays.poses};
+  r.trans = {arrays.trans};
+  r.poses_60Hz = {arrays.poses60};
+  r.trans_60Hz = {arrays.trans60};
+  r.joint_positions = {arrays.joints};
   r.cam_poses.assign(N, Eigen::Matrix4d::Identity());
   r.cam_intrinsics = Eigen::Matrix3d::Identity();
   r.poses2d = {std::vector<Pw3dKeypoints>(N, Pw3dKeypoints::Zero())};
@@ -337,7 +316,58 @@ InertialStageOutput RunInertialStage(const Capture& capture, const std::string& 
   r.residual_stats = Eigen::Map<const Eigen::MatrixXd>(stats.data(), 1, stats.size());
   r.frame_valid = {frame_valid};
   VIPCAP_CHECK(r.Check(&why), "inertial stage built an inconsistent result: ", why);
+  out.model = model;
+  out.setup = setup;
+  out.measurements = m;
+  out.state = std::move(state);
   return out;
+}
+
+VideoSampling SampleVideoFrames(const Capture& capture, double t0, double rate_hz, int M) {
+  VideoSampling s;
+  const bool video = capture.video.has_value();
+  const int N = video ? capture.video->num_frames : M;
+  const double t_last = t0 + (M - 1) / rate_hz;
+  for (int f = 0; f < N; ++f) {
+    int64_t id = f;
+    bool inside = true;
+    if (video) {
+      const double t = capture.VideoFrameTime(f);
+      inside = t >= t0 - 0.5 / rate_hz && t <= t_last + 0.5 / rate_hz;
+      id = std::clamp<int64_t>(std::llround((t - t0) * rate_hz), 0, M - 1);
+    }
+    s.img_frame_ids.push_back(id);
+    s.inside.push_back(inside);
+  }
+  return s;
+}
+
+PersonArrays StateArrays(const BodySetup& setup, const BodySequence& state,
+                         const std::vector<int64_t>& ids, const char* stage, bool quiet) {
+  const int M = state.num_frames;
+  const int N = static_cast<int>(ids.size());
+  PersonArrays a;
+  a.poses60.resize(M, kSmplNumPoseParams);
+  a.trans60.resize(M, 3);
+  for (int t = 0; t < M; ++t) {
+    for (int i = 0; i < kSmplNumPoseParams; ++i) a.poses60(t, i) = state.pose_at(t)[i];
+    for (int c = 0; c < 3; ++c) a.trans60(t, c) = state.trans_at(t)[c];
+  }
+  a.poses.resize(N, kSmplNumPoseParams);
+  a.trans.resize(N, 3);
+  a.joints.resize(N, 3 * kSmplNumJoints);
+  Progress progress(stage, N, quiet);
+  FrameKinematics k;
+  for (int f = 0; f < N; ++f) {
+    const int id = static_cast<int>(ids[f]);
+    a.poses.row(f) = a.poses60.row(id);
+    a.trans.row(f) = a.trans60.row(id);
+    ComputeFrameKinematics(setup, state.pose_at(id), state.trans_at(id), false, &k);
+    for (int j = 0; j < kSmplNumJoints; ++j) a.joints.block<1, 3>(f, 3 * j) = k.joint_position[j].transpose();
+    progress.Update(f + 1);
+  }
+  progress.Finish();
+  return a;
 }
 
 // ---- Calibration declarations ------------------------------------------------------------------

@@ -29,6 +29,7 @@
 #pragma once
 
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -80,6 +81,11 @@ SipResidualStats ComputeSipResidualStats(const BodySetup& setup, const SipMeasur
 
 struct InertialStageOutput {
   Result result;                       // one person (P = 1)
+  // What the solve ran on, for the stages after it (the fusion solves the same state again):
+  std::shared_ptr<const BodyModel> model;  // keeps setup.model alive
+  BodySetup setup;                     // tracking sensors, the person's betas
+  SipMeasurements measurements;        // calibrated, at rate_hz
+  BodySequence state;                  // the solution at the M frames
   SipSummary summary;                  // the solver's phases and timings
   ImuCalibration calibration;          // per tracking sensor
   SipResidualStats residuals;          // of the final state
@@ -97,8 +103,32 @@ int FindCapturePerson(const Capture& capture, const std::string& person_id);
 // Runs the stage for one person ("" = the only one). Progress ("[sip] ...") on stderr unless
 // quiet. Throws InputError for bad input (unknown person, no tracking sensor, missing reference
 // for kCaptureReference, reference too short) and Error for invalid options or a failed solve.
+// With `given_state` (a state of the M frames this stage would solve, e.g. a saved SIP result
+// being resumed), the solve is skipped and that state is used as the solution.
 InertialStageOutput RunInertialStage(const Capture& capture, const std::string& person_id,
-                                     const InertialStageOptions& options, bool quiet = true);
+                                     const InertialStageOptions& options, bool quiet = true,
+                                     const BodySequence* given_state = nullptr);
+
+// ---- Sampling a state at the video frames (shared by the inertial and fusion stages) ----------
+
+// Per video frame f: the state frame nearest to capture.VideoFrameTime(f) (clamped to [0, M)),
+// and whether that time lies inside the recording (± half a state frame). Without a video the
+// M state frames themselves (ids 0..M−1, all inside).
+struct VideoSampling {
+  std::vector<int64_t> img_frame_ids;
+  std::vector<bool> inside;
+};
+VideoSampling SampleVideoFrames(const Capture& capture, double t0, double rate_hz, int num_states);
+
+// The result arrays of one person from a state: poses/trans at the M state frames ("_60Hz"),
+// and poses/trans/jointPositions at the frames `ids` (progress "[stage] frame x/N").
+struct PersonArrays {
+  PoseMatrix poses60, poses;
+  RowMatrixX3d trans60, trans;
+  JointPositionMatrix joints;
+};
+PersonArrays StateArrays(const BodySetup& setup, const BodySequence& state,
+                         const std::vector<int64_t>& ids, const char* stage, bool quiet);
 
 // ---- Calibration declarations (the CLI's flags; each returns false and says why) ----------
 

@@ -1,0 +1,191 @@
+#include "pipeline/demo.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include "body/builtin_model.h"
+#include "core/error.h"
+#include "core/file_util.h"
+#include "core/progress.h"
+#include "datasets/evaluate_result.h"
+#include "datasets/synth.h"
+#include "pipeline/run_pipeline.h"
+
+namespace vipcap {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// One multi-person result from single-person inertial results and a camera trajectory.
+Result CombineWithCamera(const std::vector<Result>& persons, const CameraTrajectoryFile& camera) {
+  Result r;
+  r.sequence = persons.at(0).sequence;
+  const int N = persons[0].num_frames();
+  int num_betas = 1;
+  for (const Result& p : persons) num_betas = std::max<int>(num_betas, p.betas.cols());
+  r.betas = Eigen::MatrixXd::Zero(persons.size(), num_betas);
+  r.img_frame_ids = persons[0].img_frame_ids;
+  r.cam_poses = camera.cam_from_world;
+  r.cam_intrinsics = camera.camera_matrix;
+  for (size_t p = 0; p < persons.size(); ++p) {
+    const Result& in = persons[p];
+    r.genders.push_back(in.genders.at(0));
+    r.betas.block(p, 0, 1, in.betas.cols()) = in.betas;
+    r.poses.push_back(in.poses.at(0));
+    r.trans.push_back(in.trans.at(0));
+    r.poses_60Hz.push_back(in.poses_60Hz.at(0));
+    r.trans_60Hz.push_back(in.trans_60Hz.at(0));
+    r.joint_positions.push_back(in.joint_positions.at(0));
+    r.poses2d.push_back(std::vector<Pw3dKeypoints>(N, Pw3dKeypoints::Zero()));
+    r.campose_valid.push_back(camera.valid);
+  }
+  std::string why;
+  VIPCAP_CHECK(r.Check(&why), "demo: combined result: ", why);
+  return r;
+}
+
+DemoRow EvaluateRow(const std::string& name, const Result& prediction, const Result& reference,
+                    const std::string& reference_path) {
+  const BodyModel& model = BuiltinBodyModel();
+  ResultEvaluationOptions o;
+  o.frame = EvaluationFrame::kCamera;
+  const EvaluationReport report =
+      EvaluateResult(prediction, name, model, reference, reference_path, model, o);
+  DemoRow row;
+  row.name = name;
+  row.metrics = report.pooled;
+  row.camera = report.camera_pooled;
+  return row;
+}
+
+}  // namespace
+
+bool DemoOptions::Check(std::string* problem) const {
+  auto fail = [&](const std::string& what) {
+    if (problem) *problem = what;
+    return false;
+  };
+  if (out.empty()) return fail("out must not be empty");
+  if (!(seconds >= 1.0 && seconds <= 600.0)) return fail("seconds must be in [1, 600]");
+  if (people < 1 || bystanders < 0) return fail("people >= 1, bystanders >= 0");
+  if (image_width < 64 || image_height < 48) return fail("image at least 64 x 48 px");
+  RunCameraSource source;
+  if (!ParseRunCameraSource(camera, &source) || source == RunCameraSource::kGiven) {
+    return fail("camera must be apriltag, colmap or reference");
+  }
+  return true;
+}
+
+std::string DemoReport::FormatTable() const {
+  std::string s;
+  char line[256];
+  std::snprintf(line, sizeof(line), "%-8s %10s %10s %10s %12s %12s %12s %10s\n", "", "MPJPE",
+                "PA-MPJPE", "MPJAE", "angular err", "jitter", "camera ATE", "cam rot");
+  s += line;
+  std::snprintf(line, sizeof(line), "%-8s %10s %10s %10s %12s %12s %12s %10s\n", "", "(mm)", "(mm)",
+                "(deg)", "(deg)", "(m/s^3)", "(cm)", "(deg)");
+  s += line;
+  for (const DemoRow& r : rows) {
+    std::snprintf(line, sizeof(line), "%-8s %10.1f %10.1f %10.1f %12.1f %12.0f %12.2f %10.2f\n",
+                  r.name.c_str(), r.metrics.mpjpe_mm, r.metrics.pa_mpjpe_mm, r.metrics.mpjae_deg,
+                  r.metrics.angular_error_deg, r.metrics.jitter_m_s3, 100.0 * r.camera.ate_rmse_m,
+                  r.camera.rotation_error_rmse_deg);
+    s += line;
+  }
+  if (!rows.empty()) {
+    std::snprintf(line, sizeof(line), "%-8s %10s %10s %10s %12s %12.0f\n", "ref", "", "", "", "",
+                  rows[0].metrics.reference_jitter_m_s3);
+    s += line;
+  }
+  return s;
+}
+
+DemoReport RunDemo(const DemoOptions& options) {
+  std::string problem;
+  if (!options.Check(&problem)) throw Error(StrCat("demo options: ", problem));
+  const auto start = std::chrono::steady_clock::now();
+  DemoReport report;
+  const fs::path out(options.out);
+  fs::create_directories(out);
+  report.capture_folder = (out / "capture").string();
+  report.work_folder = (out / "work").string();
+
+  // 1. The capture.
+  SynthOptions synth;
+  synth.motion = options.motion;
+  synth.people = options.people;
+  synth.bystanders = options.bystanders;
+  synth.noise = MakeNoiseProfile(SynthProfile::kRealistic);
+  synth.seconds = options.seconds;
+  synth.image_width = options.image_width;
+  synth.image_height = options.image_height;
+  synth.render_supersample = 1;
+  synth.validation_sensors = false;
+  synth.seed = options.seed;
+  Progress::Message("demo", StrCat("synthesising ", options.people, " wearers + ",
+                                   options.bystanders, " bystanders, ", options.seconds, " s of ",
+                                   options.motion, " at ", options.image_width, "x",
+                                   options.image_height),
+                    options.quiet);
+  WriteSynthCapture(SynthesizeCapture(synth), report.capture_folder,
+                    SynthOverwrite::kReplacePrevious, options.quiet);
+
+  // 2. The pipeline.
+  RunConfig config;
+  ParseRunCameraSource(options.camera, &config.camera);
+  // vipcap synth stores the board's corners in F^G (docs/synthesis.md): the AprilTag (and the
+  // board-aligned COLMAP) trajectory is in the IMU world already. A real capture's board is
+  // not, and `auto` (rigid) estimates that rotation.
+  config.fusion.link = CameraLinkChoice::kWorld;
+  RunOptions run;
+  run.out = report.work_folder;
+  run.quiet = options.quiet;
+  run.force = true;  // the capture was just rewritten
+  const RunReport run_report = RunPipeline(report.capture_folder, config, run);
+
+  // 3. SOP (solved here), SIP (the pipeline's stage), fusion, against the reference.
+  const Capture capture = ReadCapture(report.capture_folder);
+  const std::string reference_path = capture.Resolve(capture.reference);
+  const Result reference = ReadResult(reference_path);
+  const CameraTrajectoryFile camera =
+      ReadCameraTrajectory(report.work_folder + "/camera/camera_trajectory.json");
+  std::vector<Result> sop, sip;
+  InertialStageOptions sop_options = config.inertial;
+  sop_options.calibration_source = CalibrationSource::kCaptureReference;
+  sop_options.sip.mode = SipMode::kSop;
+  for (const CapturePerson& p : capture.persons) {
+    sop.push_back(RunInertialStage(capture, p.id, sop_options, true).result);
+    std::string id = p.id;
+    for (char& c : id) {
+      if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_')) c = '_';
+    }
+    sip.push_back(ReadResult(report.work_folder + "/sip/" + id + ".npz"));
+  }
+  Progress::Message("demo", "evaluating against the reference", options.quiet);
+  report.rows.push_back(EvaluateRow("SOP", CombineWithCamera(sop, camera), reference, reference_path));
+  report.rows.push_back(EvaluateRow("SIP", CombineWithCamera(sip, camera), reference, reference_path));
+  report.rows.push_back(EvaluateRow("fusion", ReadResult(run_report.result_path), reference, reference_path));
+  report.total_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+
+  nlohmann::json json;
+  for (const DemoRow& r : report.rows) {
+    json["rows"][r.name] = {{"mpjpe_mm", r.metrics.mpjpe_mm},
+                            {"pa_mpjpe_mm", r.metrics.pa_mpjpe_mm},
+                            {"mpjae_deg", r.metrics.mpjae_deg},
+                            {"angular_error_deg", r.metrics.angular_error_deg},
+                            {"jitter_m_s3", r.metrics.jitter_m_s3},
+                            {"camera_ate_rmse_m", r.camera.ate_rmse_m},
+                            {"camera_rotation_rmse_deg", r.camera.rotation_error_rmse_deg}};
+  }
+  json["total_s"] = report.total_s;
+  json["capture"] = report.capture_folder;
+  json["work"] = report.work_folder;
+  WriteTextAtomically((out / "demo_report.json").string(), json.dump(2) + "\n");
+  return report;
+}
+
+}  // namespace vipcap

@@ -1,0 +1,40 @@
+// `vipcap demo` (what `make demo` runs): a two-person synthetic capture with bystanders from a
+// built-in motion, the whole pipeline on it (AprilTag camera, SIP, association, fusion), and a
+// table of SOP, SIP and the fusion against the reference (docs/pipeline.md, "Demo").
+#pragma once
+
+#include <string>
+
+#include "datasets/evaluation.h"
+
+namespace vipcap {
+
+struct DemoOptions {
+  std::string out = "out/demo";      // folder: capture/, work/, sop/, demo_report.json
+  std::string motion = "builtin:walk";
+  double seconds = 6.0;              // capture length (s)
+  int people = 2;                    // IMU wearers
+  int bystanders = 2;
+  int image_width = 640, image_height = 480;  // px
+  uint64_t seed = 1;
+  std::string camera = "apriltag";   // run's camera source (apriltag, colmap, reference)
+  bool quiet = false;
+  bool Check(std::string* problem = nullptr) const;
+};
+
+struct DemoRow {
+  std::string name;  // "SOP", "SIP", "fusion"
+  PoseMetrics metrics;
+  CameraTrajectoryMetrics camera;  // the camera the row's result carries
+};
+
+struct DemoReport {
+  std::vector<DemoRow> rows;
+  std::string capture_folder, work_folder;
+  double total_s = 0.0;
+  std::string FormatTable() const;
+};
+
+DemoReport RunDemo(const DemoOptions& options);
+
+}  // namespace vipcap

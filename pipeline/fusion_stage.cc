@@ -1,0 +1,238 @@
+#include "pipeline/fusion_stage.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include "core/error.h"
+#include "core/progress.h"
+#include "inertial/pose_prior.h"
+
+namespace vipcap {
+
+namespace {
+
+constexpr const char* kStage = "fusion";
+
+// 3DPW's poses2d layout (3 × 18, COCO-18) from one detection in the capture's format.
+Pw3dKeypoints ToPw3dKeypoints(const KeypointMatrix& keypoints, KeypointFormat format) {
+  const KeypointMatrix coco = format == KeypointFormat::kBody25 ? Body25ToCoco18(keypoints) : keypoints;
+  Pw3dKeypoints out = Pw3dKeypoints::Zero();
+  for (int k = 0; k < kPw3dNumKeypoints && k < coco.rows(); ++k) {
+    for (int c = 0; c < 3; ++c) out(c, k) = coco(k, c);
+  }
+  return out;
+}
+
+}  // namespace
+
+bool ParseCameraLinkChoice(const std::string& name, CameraLinkChoice* choice) {
+  if (name == "auto") *choice = CameraLinkChoice::kAuto;
+  else if (name == "world") *choice = CameraLinkChoice::kWorld;
+  else if (name == "rigid") *choice = CameraLinkChoice::kRigid;
+  else if (name == "similarity") *choice = CameraLinkChoice::kSimilarity;
+  else return false;
+  return true;
+}
+
+const char* CameraLinkChoiceName(CameraLinkChoice choice) {
+  switch (choice) {
+    case CameraLinkChoice::kAuto: return "auto";
+    case CameraLinkChoice::kWorld: return "world";
+    case CameraLinkChoice::kRigid: return "rigid";
+    case CameraLinkChoice::kSimilarity: return "similarity";
+  }
+  return "?";
+}
+
+bool FusionStageOptions::Check(std::string* problem) const {
+  std::string sub;
+  if (!fusion.Check(&sub)) {
+    if (problem) *problem = "fusion." + sub;
+    return false;
+  }
+  if (prior.empty()) {
+    if (problem) *problem = "prior must be \"default\" or a file";
+    return false;
+  }
+  return true;
+}
+
+CameraLink AutoCameraLink(const CameraTrajectoryFile& trajectory) {
+  if (trajectory.method == "reference") return CameraLink::kWorld;
+  return trajectory.metric ? CameraLink::kRigid : CameraLink::kSimilarity;
+}
+
+const std::vector<std::string>& FusionStatNames() {
+  static const std::vector<std::string> names = {
+      "fusion_iterations",        "fusion_initial_cost",     "fusion_final_cost",
+      "fusion_solve_s",           "reprojection_terms",      "reprojection_rms_px_initial",
+      "reprojection_rms_px",      "reprojection_inlier_rms_px", "orientation_rms_deg",
+      "heading_drift_max_deg",    "camera_scale"};
+  return names;
+}
+
+FusionStageOutput RunFusionStage(const Capture& capture,
+                                 const std::vector<const InertialStageOutput*>& inertial,
+                                 const CameraTrajectoryFile& trajectory,
+                                 const AssociationFile& association,
+                                 const std::vector<FrameDetections>& frames,
+                                 const FusionStageOptions& options, bool quiet) {
+  std::string why;
+  if (!options.Check(&why)) throw Error(StrCat("fusion stage options: ", why));
+  if (!capture.video) throw InputError(capture.ManifestPath(), "has no video: nothing to fuse");
+  const int N = capture.video->num_frames;
+  if (trajectory.num_frames() != N) {
+    throw InputError("camera_trajectory.json", "has ", trajectory.num_frames(),
+                     " frames, the capture's video ", N);
+  }
+  if (association.num_frames != N) {
+    throw InputError(kAssociationFileName, "has ", association.num_frames,
+                     " frames, the capture's video ", N);
+  }
+  VIPCAP_CHECK(static_cast<int>(frames.size()) == N, "detections: ", frames.size(), " frames");
+  VIPCAP_CHECK(!inertial.empty(), "fusion stage needs at least one wearer");
+
+  FusionStageOutput out;
+  switch (options.link) {
+    case CameraLinkChoice::kAuto: out.link = AutoCameraLink(trajectory); break;
+    case CameraLinkChoice::kWorld: out.link = CameraLink::kWorld; break;
+    case CameraLinkChoice::kRigid: out.link = CameraLink::kRigid; break;
+    case CameraLinkChoice::kSimilarity: out.link = CameraLink::kSimilarity; break;
+  }
+
+  FusionCamera camera;
+  camera.camera.camera_matrix = trajectory.camera_matrix;
+  camera.camera.distortion.setZero();
+  for (int i = 0; i < 5 && i < trajectory.distortion.size(); ++i) {
+    camera.camera.distortion[i] = trajectory.distortion[i];
+  }
+  camera.camera.width = trajectory.image_width;
+  camera.camera.height = trajectory.image_height;
+  camera.cam_from_traj = trajectory.cam_from_world;
+  camera.valid = trajectory.valid;
+  camera.link = out.link;
+  camera.video_rate_hz = capture.video_rate_hz;
+
+  std::vector<FusionPerson> persons;
+  std::vector<VideoSampling> samplings;
+  // Each wearer's fusion setup: SIP's active joints plus every joint whose rotation moves a
+  // joint the detections observe (its ancestors): SIP holds ankles, wrists and the neck chain's
+  // end at the prior mean because no IMU sees them; a detected toe or head does.
+  std::vector<BodySetup> setups;
+  setups.reserve(inertial.size());
+  std::vector<const WearerAssociation*> wearers;
+  for (const InertialStageOutput* in : inertial) {
+    const WearerAssociation* wa = nullptr;
+    for (const WearerAssociation& w : association.wearers) {
+      if (w.person == in->person) wa = &w;
+    }
+    if (wa == nullptr) {
+      throw InputError(kAssociationFileName, "has no wearer '", in->person, "'");
+    }
+    wearers.push_back(wa);
+    std::vector<bool> active = in->setup.active;
+    const BodyModel& model = *in->setup.model;
+    for (int f = 0; f < N; ++f) {
+      if (wa->detection[f] < 0 || wa->keypoints[f].rows() != kAlignmentJoints) continue;
+      for (int j = 0; j < kAlignmentJoints; ++j) {
+        if (!(wa->keypoints[f](j, 2) > 0.0)) continue;
+        for (int a = model.parent(j); a >= 0; a = model.parent(a)) active[a] = true;
+      }
+    }
+    setups.push_back(MakeBodySetup(*in->setup.model, in->setup.betas, in->setup.sensors, active));
+    FusionPerson p;
+    p.id = in->person;
+    p.setup = &setups.back();
+    p.measurements = in->measurements;
+    p.initial = in->state;
+    const VideoSampling sampling =
+        SampleVideoFrames(capture, in->first_frame_time_s, in->rate_hz, in->state.num_frames);
+    p.state_frame.assign(N, -1);
+    p.keypoints.assign(N, JointMatrix24::Zero());
+    for (int f = 0; f < N; ++f) {
+      if (sampling.inside[f]) p.state_frame[f] = static_cast<int>(sampling.img_frame_ids[f]);
+      if (wa->detection[f] >= 0 && wa->keypoints[f].rows() == kAlignmentJoints) {
+        p.keypoints[f] = wa->keypoints[f];
+      }
+    }
+    samplings.push_back(sampling);
+    persons.push_back(std::move(p));
+  }
+  const PosePrior prior = LoadPosePrior(options.prior);
+  Progress::Message(kStage, StrCat(persons.size(), " wearer(s), ", N, " video frames, camera link ",
+                                   CameraLinkName(out.link), " (trajectory: ", trajectory.method,
+                                   trajectory.metric ? ", metric" : ", not metric", ")"),
+                    quiet);
+  out.fusion = SolveFusion(persons, camera, prior, options.fusion, quiet);
+
+  // Result.
+  Result& r = out.result;
+  r.sequence = std::filesystem::path(capture.folder).lexically_normal().filename().string();
+  const int P = static_cast<int>(inertial.size());
+  int num_betas = 1;
+  for (const InertialStageOutput* in : inertial) num_betas = std::max<int>(num_betas, in->result.betas.cols());
+  r.betas = Eigen::MatrixXd::Zero(P, num_betas);
+  r.img_frame_ids = samplings[0].img_frame_ids;
+  r.cam_poses = out.fusion.cam_from_world;
+  r.cam_intrinsics = trajectory.camera_matrix;
+  r.residual_names = FusionStatNames();
+  r.residual_stats = Eigen::MatrixXd::Zero(P, r.residual_names.size());
+  for (int p = 0; p < P; ++p) {
+    const InertialStageOutput& in = *inertial[p];
+    r.genders.push_back(in.result.genders.at(0));
+    r.betas.block(p, 0, 1, in.result.betas.cols()) = in.result.betas;
+    // The 60 Hz arrays of every person share one clock in 3DPW: vipcap keeps each wearer's own
+    // frames and the first wearer's img_frame_ids (same t0 and rate in practice; checked).
+    if (samplings[p].img_frame_ids != r.img_frame_ids ||
+        in.state.num_frames != inertial[0]->state.num_frames) {
+      throw Error(StrCat("fusion stage: wearer '", in.person, "' has a different IMU clock (t0 ",
+                         in.first_frame_time_s, " s, ", in.state.num_frames,
+                         " frames) from the first wearer's; resample to one clock first"));
+    }
+    PersonArrays a = StateArrays(setups[p], out.fusion.states[p], r.img_frame_ids, kStage, quiet);
+    r.poses.push_back(a.poses);
+    r.trans.push_back(a.trans);
+    r.poses_60Hz.push_back(a.poses60);
+    r.trans_60Hz.push_back(a.trans60);
+    r.joint_positions.push_back(a.joints);
+    std::vector<Pw3dKeypoints> p2d(N, Pw3dKeypoints::Zero());
+    std::vector<bool> campose(N, false);
+    for (int f = 0; f < N; ++f) {
+      campose[f] = trajectory.valid[f] && samplings[p].inside[f];
+      const int d = wearers[p]->detection[f];
+      if (d >= 0 && d < static_cast<int>(frames[f].people.size())) {
+        p2d[f] = ToPw3dKeypoints(frames[f].people[d].keypoints, association.source_format);
+      }
+    }
+    r.poses2d.push_back(p2d);
+    r.campose_valid.push_back(campose);
+    r.sensor_names.push_back(in.result.sensor_names.at(0));
+    r.global_from_inertial.push_back(in.result.global_from_inertial.at(0));
+    r.bone_from_sensor.push_back(in.result.bone_from_sensor.at(0));
+    const HeadingDrift& h = out.fusion.heading[p];
+    Eigen::MatrixXd drift(in.setup.num_sensors(), in.state.num_frames);
+    for (int s = 0; s < in.setup.num_sensors(); ++s) {
+      for (int t = 0; t < in.state.num_frames; ++t) drift(s, t) = h.At(s, t);
+    }
+    r.heading_drift.push_back(drift);
+    r.frame_valid.push_back(in.result.frame_valid.at(0));
+    const FusionPersonStats& st = out.fusion.summary.persons[p];
+    const double values[] = {static_cast<double>(out.fusion.summary.iterations),
+                             out.fusion.summary.initial_cost,
+                             out.fusion.summary.final_cost,
+                             out.fusion.summary.solve_s,
+                             static_cast<double>(st.reprojection_terms),
+                             st.reprojection_rms_px_initial,
+                             st.reprojection_rms_px,
+                             st.reprojection_inlier_rms_px,
+                             st.orientation_rms_deg,
+                             st.heading_drift_max_deg,
+                             out.fusion.traj_from_world.scale};
+    for (size_t i = 0; i < r.residual_names.size(); ++i) r.residual_stats(p, i) = values[i];
+  }
+  VIPCAP_CHECK(r.Check(&why), "fusion stage built an inconsistent result: ", why);
+  return out;
+}
+
+}  // namespace vipcap

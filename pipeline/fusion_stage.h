@@ -1,0 +1,66 @@
+// The fusion stage: the capture's wearers (their inertial-stage outputs), the camera trajectory
+// (camera_trajectory.json) and the association (association.json) → SolveFusion
+// (fusion/fusion.h) → one Result with every wearer, the metric camera and the 2D poses
+// (docs/fusion.md).
+//
+//   * state frames: each wearer's inertial-stage frames (rate_hz from its t0); video frame f
+//     maps to the state frame nearest capture.VideoFrameTime(f) (SampleVideoFrames), frames
+//     outside the IMU recording get no 2D term;
+//   * camera link (CameraLink): "reference" trajectories are in F^G (world); metric ones (the
+//     AprilTag board, COLMAP aligned to it) are rigid; non-metric COLMAP is a similarity — or
+//     as FusionStageOptions::link says;
+//   * Result: poses/trans/jointPositions at the video frames, _60Hz at the state frames,
+//     cam_poses = the refined metric cam_from_world, campose_valid = camera valid and the frame
+//     inside the wearer's recording, poses2d = the associated detection in COCO-18, betas as
+//     given, vipcap_heading_drift per sensor and state frame, residual_stats (names in
+//     FusionStatNames()), frame_valid as SIP's.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "datasets/capture.h"
+#include "datasets/openpose.h"
+#include "datasets/result.h"
+#include "fusion/fusion.h"
+#include "pipeline/associate_stage.h"
+#include "pipeline/camera_trajectory_io.h"
+#include "pipeline/inertial_stage.h"
+
+namespace vipcap {
+
+enum class CameraLinkChoice { kAuto, kWorld, kRigid, kSimilarity };
+bool ParseCameraLinkChoice(const std::string& name, CameraLinkChoice* choice);  // auto/world/...
+const char* CameraLinkChoiceName(CameraLinkChoice choice);
+
+struct FusionStageOptions {
+  FusionOptions fusion;                           // the solver
+  CameraLinkChoice link = CameraLinkChoice::kAuto;  // see the header comment
+  std::string prior = "default";                  // pose prior ("default" or a JSON file)
+  bool Check(std::string* problem = nullptr) const;
+};
+
+// The link `auto` picks for a trajectory.
+CameraLink AutoCameraLink(const CameraTrajectoryFile& trajectory);
+
+struct FusionStageOutput {
+  Result result;       // every wearer of `inertial`, in that order
+  FusionOutput fusion;
+  CameraLink link = CameraLink::kRigid;
+};
+
+// inertial: one inertial-stage output per wearer (any subset of the capture's persons, each at
+// most once); association must have an entry for each; frames = the capture's detections
+// (ReadCaptureDetections), for poses2d. InputError naming the trajectory/association when their
+// frame counts differ from the capture's video.
+FusionStageOutput RunFusionStage(const Capture& capture,
+                                 const std::vector<const InertialStageOutput*>& inertial,
+                                 const CameraTrajectoryFile& trajectory,
+                                 const AssociationFile& association,
+                                 const std::vector<FrameDetections>& frames,
+                                 const FusionStageOptions& options, bool quiet = true);
+
+// residual_stats names of a fusion result (per person).
+const std::vector<std::string>& FusionStatNames();
+
+}  // namespace vipcap

@@ -1,0 +1,665 @@
+#include "pipeline/run_pipeline.h"
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <set>
+#include <sstream>
+
+#include "core/error.h"
+#include "core/file_util.h"
+#include "core/progress.h"
+#include "datasets/result.h"
+
+namespace vipcap {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr const char* kStage = "run";
+
+double Seconds(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// ---- Configuration binding ---------------------------------------------------------------------
+// One visitor over every option: to JSON, from JSON (unknown keys rejected), and described.
+class Binder {
+ public:
+  enum class Mode { kToJson, kFromJson, kDescribe };
+  Binder(Mode mode, nlohmann::json* json, std::string path, std::string prefix, std::string* doc)
+      : mode_(mode), json_(json), path_(std::move(path)), prefix_(std::move(prefix)), doc_(doc) {}
+
+  template <typename T>
+  void Field(const char* key, T& value, const char* comment) {
+    known_.insert(key);
+    const std::string full = prefix_ + key;
+    switch (mode_) {
+      case Mode::kToJson: (*json_)[key] = value; break;
+      case Mode::kDescribe: Describe(full, nlohmann::json(value).dump(), comment); break;
+      case Mode::kFromJson:
+        if (json_->contains(key)) {
+          const nlohmann::json& v = (*json_)[key];
+          if constexpr (std::is_same_v<T, bool>) {
+            if (!v.is_boolean()) throw InputError(path_, full, ": expected true or false");
+            value = v.get<bool>();
+          } else if constexpr (std::is_integral_v<T>) {
+            if (!v.is_number_integer()) throw InputError(path_, full, ": expected an integer");
+            value = v.get<T>();
+          } else if constexpr (std::is_floating_point_v<T>) {
+            if (!v.is_number()) throw InputError(path_, full, ": expected a number");
+            value = v.get<T>();
+          } else {
+            if (!v.is_string()) throw InputError(path_, full, ": expected a string");
+            value = v.get<std::string>();
+          }
+        }
+        break;
+    }
+  }
+
+  // An enum through its name and parser.
+  template <typename E>
+  void Enum(const char* key, E& value, const char* comment, const char* (*name)(E),
+            bool (*parse)(const std::string&, E*), const char* choices) {
+    known_.insert(key);
+    const std::string full = prefix_ + key;
+    switch (mode_) {
+      case Mode::kToJson: (*json_)[key] = name(value); break;
+      case Mode::kDescribe:
+        Describe(full, StrCat("\"", name(value), "\""), StrCat(comment, " (", choices, ")").c_str());
+        break;
+      case Mode::kFromJson:
+        if (json_->contains(key)) {
+          const nlohmann::json& v = (*json_)[key];
+          if (!v.is_string() || !parse(v.get<std::string>(), &value)) {
+            throw InputError(path_, full, ": expected one of ", choices);
+          }
+        }
+        break;
+    }
+  }
+
+  // A nested section: fn(Binder&) binds its fields.
+  void Section(const char* key, const std::function<void(Binder&)>& fn) {
+    known_.insert(key);
+    nlohmann::json child = nlohmann::json::object();
+    if (mode_ == Mode::kFromJson) {
+      if (!json_->contains(key)) return;
+      child = (*json_)[key];
+      if (!child.is_object()) throw InputError(path_, prefix_ + key, ": expected an object");
+    }
+    Binder sub(mode_, &child, path_, prefix_ + key + ".", doc_);
+    fn(sub);
+    sub.Finish();
+    if (mode_ == Mode::kToJson) (*json_)[key] = child;
+  }
+
+  void Finish() const {
+    if (mode_ != Mode::kFromJson) return;
+    for (auto it = json_->begin(); it != json_->end(); ++it) {
+      if (!known_.count(it.key())) {
+        std::string list;
+        for (const std::string& k : known_) list += (list.empty() ? "" : ", ") + k;
+        throw InputError(path_, prefix_ + it.key(), ": unknown key (known here: ", list, ")");
+      }
+    }
+  }
+
+ private:
+  void Describe(const std::string& key, const std::string& value, const char* comment) {
+    char line[512];
+    std::snprintf(line, sizeof(line), "%-52s # %s\n", (key + " = " + value).c_str(), comment);
+    *doc_ += line;
+  }
+  Mode mode_;
+  nlohmann::json* json_;
+  std::string path_, prefix_;
+  std::string* doc_;
+  std::set<std::string> known_;
+};
+
+const char* MatcherName(ColmapMatcher m) { return m == ColmapMatcher::kSequential ? "sequential" : "exhaustive"; }
+bool ParseMatcher(const std::string& s, ColmapMatcher* m) {
+  if (s == "sequential") *m = ColmapMatcher::kSequential;
+  else if (s == "exhaustive") *m = ColmapMatcher::kExhaustive;
+  else return false;
+  return true;
+}
+const char* PnpName(AbsolutePoseMethod m) { return m == AbsolutePoseMethod::kP3PKneip ? "p3p" : "epnp"; }
+bool ParsePnp(const std::string& s, AbsolutePoseMethod* m) {
+  if (s == "p3p") *m = AbsolutePoseMethod::kP3PKneip;
+  else if (s == "epnp") *m = AbsolutePoseMethod::kEPnP;
+  else return false;
+  return true;
+}
+
+void BindConfig(Binder& b, RunConfig& c) {
+  b.Enum("camera", c.camera, "camera trajectory source", RunCameraSourceName, ParseRunCameraSource,
+         "apriltag, colmap, given, reference");
+  b.Field("trajectory", c.trajectory, "camera = given: camera_trajectory.json (relative to the capture)");
+  b.Field("calibration", c.calibration,
+          "IMU calibration: auto (reference motion if the capture has one, else declared), reference, declared");
+  b.Section("camera_stage", [&](Binder& s) {
+    s.Section("detector", [&](Binder& d) {
+      AprilTagDetectorOptions& o = c.camera_stage.detector;
+      d.Field("decimate", o.decimate, "AprilTag quad decimation (1 = full resolution)");
+      d.Field("sigma", o.sigma, "Gaussian blur before segmentation (px)");
+      d.Field("refine", o.refine, "snap quad edges to gradients");
+      d.Field("decode_sharpening", o.decode_sharpening, "payload sharpening");
+      d.Field("max_hamming", o.max_hamming, "bit errors corrected (0-2)");
+      d.Field("threads", o.threads, "libapriltag threads");
+    });
+    s.Section("board_pose", [&](Binder& d) {
+      BoardPoseOptions& o = c.camera_stage.board_pose;
+      d.Field("min_tags", o.min_tags, "tags a frame needs for a pose");
+      d.Field("max_hamming", o.max_hamming, "detections with more corrected bits ignored");
+      d.Field("min_decision_margin", o.min_decision_margin, "detections below ignored");
+      d.Enum("method", o.method, "RANSAC minimal solver", PnpName, ParsePnp, "p3p, epnp");
+      d.Field("ransac_threshold_px", o.ransac_threshold_px, "inlier reprojection error (px)");
+      d.Field("ransac_max_iterations", o.ransac_max_iterations, "RANSAC iteration cap");
+      d.Field("huber_px", o.huber_px, "refinement Huber scale (px)");
+      d.Field("max_rms_px", o.max_rms_px, "refined RMS above -> frame invalid (px)");
+    });
+    s.Section("colmap", [&](Binder& d) {
+      ColmapRunnerOptions& o = c.camera_stage.colmap;
+      d.Field("colmap", o.colmap, "COLMAP executable (name on $PATH or a path)");
+      d.Field("max_image_size", o.max_image_size, "longest image side for SIFT (px)");
+      d.Enum("matcher", o.matcher, "feature matching", MatcherName, ParseMatcher, "sequential, exhaustive");
+      d.Field("sequential_overlap", o.sequential_overlap, "successors matched (sequential)");
+      d.Field("init_min_tri_angle_deg", o.init_min_tri_angle_deg, "initial pair min triangulation angle (deg)");
+      d.Field("init_min_num_inliers", o.init_min_num_inliers, "initial pair min inliers");
+      d.Field("abs_pose_min_num_inliers", o.abs_pose_min_num_inliers, "2D-3D inliers to register an image");
+      d.Field("min_registered_fraction", o.min_registered_fraction, "registered fraction below -> error");
+      d.Field("num_threads", o.num_threads, "threads per COLMAP step (-1 = all cores)");
+    });
+  });
+  b.Section("inertial", [&](Binder& s) {
+    InertialStageOptions& o = c.inertial;
+    s.Field("rate_hz", o.rate_hz, "solver and _60Hz output rate (Hz)");
+    s.Field("reference_seconds", o.reference_seconds, "calibration = reference: segment length (s)");
+    s.Field("prior", o.prior, "pose prior: default or a prior JSON");
+    s.Field("pose_time_s", o.calibration.pose_time_s, "declared: start of the still pose (IMU clock, s)");
+    s.Field("pose_window_s", o.calibration.pose_window_s, "declared: averaging window (s)");
+    s.Field("estimate_acc_bias", o.calibration.estimate_acc_bias, "accelerometer bias from still windows");
+    s.Section("sip", [&](Binder& d) {
+      SipOptions& p = o.sip;
+      d.Enum("mode", p.mode, "inertial solver", SipModeName, ParseSipMode, "sop, sip");
+      d.Enum("solver", p.solver, "normal equations", SipSolverName, ParseSipSolver, "banded, ceres");
+      d.Field("orientation_sigma_deg", p.orientation_sigma_deg, "orientation residual std (deg)");
+      d.Field("acceleration_sigma_mps2", p.acceleration_sigma_mps2, "acceleration residual std (m/s^2)");
+      d.Field("prior_weight", p.prior_weight, "pose prior weight");
+      d.Field("limit_sigma_rad", p.limit_sigma_rad, "joint-limit violation std (rad)");
+      d.Field("velocity_sigma_mps", p.velocity_sigma_mps, "translation smoothness std (m/s)");
+      d.Field("iterations", p.iterations, "LM iterations (SIP phase)");
+      d.Field("sop_iterations", p.sop_iterations, "LM iterations (SOP start)");
+      d.Field("num_threads", p.num_threads, "threads");
+    });
+  });
+  b.Section("associate", [&](Binder& s) {
+    s.Section("tracklets", [&](Binder& d) {
+      TrackletOptions& o = c.associate.tracklets;
+      d.Field("min_confidence", o.min_confidence, "keypoints usable above this confidence");
+      d.Field("min_keypoints", o.min_keypoints, "detections with fewer usable keypoints ignored");
+      d.Field("max_distance_px", o.max_distance_px, "link gate: mean keypoint distance (px)");
+      d.Field("max_gap_frames", o.max_gap_frames, "frames a tracklet may skip");
+      d.Field("ambiguity_ratio", o.ambiguity_ratio, "competitor within ratio splits the tracklet");
+    });
+    s.Section("association", [&](Binder& d) {
+      AssociationOptions& o = c.associate.association;
+      d.Field("max_cost", o.max_cost, "tracklets costing more for every wearer stay unassigned");
+      d.Field("relative_max_cost", o.relative_max_cost, "multiple of the wearer's typical cost");
+      d.Field("min_adaptive_max_cost", o.min_adaptive_max_cost, "floor of the adaptive threshold");
+      d.Field("out_of_view_cost", o.out_of_view_cost, "cost when the wearer is predicted out of view");
+      d.Field("min_evidence_frames", o.min_evidence_frames, "tracklets with fewer frames stay unassigned");
+    });
+  });
+  b.Section("fusion", [&](Binder& s) {
+    FusionOptions& o = c.fusion.fusion;
+    s.Enum("link", c.fusion.link, "camera trajectory to IMU world", CameraLinkChoiceName,
+           ParseCameraLinkChoice, "auto, world, rigid, similarity");
+    s.Field("orientation_sigma_deg", o.orientation_sigma_deg, "orientation residual std (deg)");
+    s.Field("acceleration_sigma_mps2", o.acceleration_sigma_mps2, "acceleration residual std (m/s^2)");
+    s.Field("prior_weight", o.prior_weight, "pose prior weight");
+    s.Field("limit_sigma_rad", o.limit_sigma_rad, "joint-limit violation std (rad)");
+    s.Field("velocity_sigma_mps", o.velocity_sigma_mps, "translation smoothness std (m/s)");
+    s.Field("reprojection_sigma_px", o.reprojection_sigma_px, "detection noise std at confidence 1 (px)");
+    s.Field("reprojection_huber", o.reprojection_huber, "Huber threshold (in sigmas)");
+    s.Field("min_keypoint_confidence", o.min_keypoint_confidence, "keypoints below are not used");
+    s.Field("estimate_heading_drift", o.estimate_heading_drift, "estimate per-sensor heading drift");
+    s.Field("heading_knot_spacing_s", o.heading_knot_spacing_s, "heading drift knot spacing (s)");
+    s.Field("heading_smoothness_deg", o.heading_smoothness_deg, "std of the knots' second difference (deg)");
+    s.Field("heading_prior_deg", o.heading_prior_deg, "std of each knot around 0 (deg)");
+    s.Field("refine_camera", o.refine_camera, "camera poses are parameters");
+    s.Field("camera_rotation_sigma_deg", o.camera_rotation_sigma_deg, "camera prior std (deg)");
+    s.Field("camera_position_sigma_m", o.camera_position_sigma_m, "camera centre prior std (m)");
+    s.Field("iterations", o.iterations, "LM iterations");
+    s.Field("num_threads", o.num_threads, "threads");
+  });
+}
+
+// ---- Fingerprints ------------------------------------------------------------------------------
+class Fingerprint {
+ public:
+  void Add(const std::string& text) {
+    for (unsigned char c : text) hash_ = (hash_ ^ c) * 1099511628211ULL;
+    hash_ = (hash_ ^ 0xff) * 1099511628211ULL;  // separator
+  }
+  void AddFile(const std::string& path) {
+    Add(path);
+    std::error_code ec;
+    if (!fs::exists(path, ec)) {
+      Add("<missing>");
+      return;
+    }
+    if (fs::is_directory(path, ec)) {
+      std::vector<std::string> names;
+      for (const auto& e : fs::directory_iterator(path)) names.push_back(e.path().string());
+      std::sort(names.begin(), names.end());
+      for (const auto& n : names) AddFile(n);
+      return;
+    }
+    const std::vector<uint8_t> bytes = ReadFileBytes(path);
+    Add(std::string(bytes.begin(), bytes.end()));
+  }
+  std::string Hex() const {
+    char buf[17];
+    std::snprintf(buf, sizeof(buf), "%016llx", static_cast<unsigned long long>(hash_));
+    return buf;
+  }
+
+ private:
+  uint64_t hash_ = 1469598103934665603ULL;
+};
+
+// The capture files a stage reads.
+void AddCaptureBasics(const Capture& capture, Fingerprint* fp) {
+  fp->AddFile(capture.ManifestPath());
+  if (!capture.camera_intrinsics.empty()) fp->AddFile(capture.Resolve(capture.camera_intrinsics));
+  if (!capture.board.empty()) fp->AddFile(capture.Resolve(capture.board));
+}
+
+std::string SafeName(const std::string& id) {
+  std::string s;
+  for (char c : id) s += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_') ? c : '_';
+  return s.empty() ? "person" : s;
+}
+
+nlohmann::json ReadJsonOrEmpty(const std::string& path) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return nlohmann::json::object();
+  try {
+    return nlohmann::json::parse(ReadFileText(path));
+  } catch (const std::exception&) {
+    return nlohmann::json::object();  // a damaged stages.json only means recomputing
+  }
+}
+
+// BodySequence from a SIP result's 60 Hz arrays.
+BodySequence StateFromResult(const Result& r) {
+  const int M = r.num_frames_60Hz();
+  BodySequence s(M);
+  for (int t = 0; t < M; ++t) {
+    for (int i = 0; i < 72; ++i) s.pose_at(t)[i] = r.poses_60Hz[0](t, i);
+    for (int c = 0; c < 3; ++c) s.trans_at(t)[c] = r.trans_60Hz[0](t, c);
+  }
+  return s;
+}
+
+CameraTrajectoryFile TrajectoryFromReference(const Capture& capture) {
+  if (capture.reference.empty()) {
+    throw InputError(capture.ManifestPath(), "camera = reference needs a reference result");
+  }
+  const std::string path = capture.Resolve(capture.reference);
+  const Result ref = ReadResult(path);
+  const int N = capture.video ? capture.video->num_frames : 0;
+  if (static_cast<int>(ref.cam_poses.size()) != N) {
+    throw InputError(path, "cam_poses: ", ref.cam_poses.size(), " frames, the capture's video ", N);
+  }
+  const CameraIntrinsics cam = ReadCaptureCamera(capture);
+  CameraTrajectoryFile t;
+  t.method = "reference";
+  t.metric = true;
+  t.image_width = cam.image_width;
+  t.image_height = cam.image_height;
+  t.camera_matrix = cam.camera_matrix;
+  t.distortion = cam.distortion;
+  t.cam_from_world = ref.cam_poses;
+  t.valid.assign(N, true);
+  t.rms_px.assign(N, 0.0);
+  t.num_tags.assign(N, 0);
+  return t;
+}
+
+}  // namespace
+
+const char* RunCameraSourceName(RunCameraSource source) {
+  switch (source) {
+    case RunCameraSource::kAprilTag: return "apriltag";
+    case RunCameraSource::kColmap: return "colmap";
+    case RunCameraSource::kGiven: return "given";
+    case RunCameraSource::kReference: return "reference";
+  }
+  return "?";
+}
+
+bool ParseRunCameraSource(const std::string& name, RunCameraSource* source) {
+  if (name == "apriltag") *source = RunCameraSource::kAprilTag;
+  else if (name == "colmap") *source = RunCameraSource::kColmap;
+  else if (name == "given") *source = RunCameraSource::kGiven;
+  else if (name == "reference") *source = RunCameraSource::kReference;
+  else return false;
+  return true;
+}
+
+bool RunConfig::Check(std::string* problem) const {
+  auto fail = [&](const std::string& what) {
+    if (problem) *problem = what;
+    return false;
+  };
+  std::string sub;
+  if (camera == RunCameraSource::kGiven && trajectory.empty()) {
+    return fail("camera = given needs trajectory (a camera_trajectory.json)");
+  }
+  if (calibration != "auto" && calibration != "reference" && calibration != "declared") {
+    return fail("calibration must be auto, reference or declared");
+  }
+  if (!inertial.Check(&sub)) return fail("inertial." + sub);
+  if (!associate.Check(&sub)) return fail("associate." + sub);
+  if (!fusion.Check(&sub)) return fail("fusion." + sub);
+  return true;
+}
+
+nlohmann::json RunConfigToJson(const RunConfig& config) {
+  RunConfig copy = config;
+  nlohmann::json json = nlohmann::json::object();
+  Binder b(Binder::Mode::kToJson, &json, "", "", nullptr);
+  BindConfig(b, copy);
+  return json;
+}
+
+RunConfig RunConfigFromJson(const nlohmann::json& json, const std::string& path) {
+  if (!json.is_object()) throw InputError(path, "expected a JSON object");
+  RunConfig config;
+  nlohmann::json copy = json;
+  Binder b(Binder::Mode::kFromJson, &copy, path, "", nullptr);
+  BindConfig(b, config);
+  b.Finish();
+  std::string problem;
+  if (!config.Check(&problem)) throw InputError(path, problem);
+  return config;
+}
+
+RunConfig ReadRunConfig(const std::string& path) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw InputError(path, "no such file (--config)");
+  nlohmann::json json;
+  try {
+    json = nlohmann::json::parse(ReadFileText(path));
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(path, "not valid JSON: ", e.what());
+  }
+  return RunConfigFromJson(json, path);
+}
+
+std::string DescribeRunConfig(const RunConfig& config) {
+  RunConfig copy = config;
+  std::string doc;
+  nlohmann::json unused;
+  Binder b(Binder::Mode::kDescribe, &unused, "", "", &doc);
+  BindConfig(b, copy);
+  return doc;
+}
+
+RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config_in,
+                      const RunOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  std::string problem;
+  if (!config_in.Check(&problem)) throw Error(StrCat("run configuration: ", problem));
+  RunConfig config = config_in;
+  const Capture capture = ReadCapture(capture_folder);
+  if (!capture.video) throw InputError(capture.ManifestPath(), "has no video: `vipcap run` needs one (use `vipcap sip` for IMU-only captures)");
+  if (!capture.detections) throw InputError(capture.ManifestPath(), "has no detections: `vipcap run` needs 2D detections");
+  if (options.out.empty()) throw InputError("--out", "a work folder is required");
+  std::error_code ec;
+  fs::create_directories(options.out, ec);
+  if (ec || !fs::is_directory(options.out)) {
+    throw InputError(options.out, "cannot create the work folder", ec ? ": " + ec.message() : "");
+  }
+  const fs::path out(options.out);
+  const std::string stages_path = (out / "stages.json").string();
+  nlohmann::json stages = options.force ? nlohmann::json::object() : ReadJsonOrEmpty(stages_path);
+  nlohmann::json new_stages = nlohmann::json::object();
+  const nlohmann::json config_json = RunConfigToJson(config);
+  WriteTextAtomically((out / "config.json").string(), config_json.dump(2) + "\n");
+  std::vector<std::string> inputs = {capture.ManifestPath()};
+  RunReport report;
+  nlohmann::json report_json = nlohmann::json::object();
+  auto stage_done = [&](const std::string& name, const std::string& fp, bool reused,
+                        std::chrono::steady_clock::time_point t, const std::string& brief) {
+    new_stages[name] = fp;
+    WriteTextAtomically(stages_path, [&] {
+      nlohmann::json merged = stages;
+      for (auto it = new_stages.begin(); it != new_stages.end(); ++it) merged[it.key()] = it.value();
+      return merged.dump(2) + "\n";
+    }());
+    RunStageReport r{name, reused, Seconds(t), brief};
+    Progress::Message(kStage, StrCat(name, reused ? ": unchanged, reused (" : ": done (", r.seconds,
+                                     " s) ", brief),
+                      options.quiet);
+    report.stages.push_back(r);
+    report_json["stages"][name] = {{"reused", reused}, {"seconds", r.seconds}, {"brief", brief}};
+  };
+  auto reusable = [&](const std::string& name, const std::string& fp,
+                      const std::vector<std::string>& outputs) {
+    if (!stages.contains(name) || stages[name] != fp) return false;
+    for (const std::string& o : outputs) {
+      if (!fs::exists(o, ec)) return false;
+    }
+    return true;
+  };
+
+  // ---- Camera.
+  const std::string camera_dir = (out / "camera").string();
+  const std::string trajectory_path = (out / "camera" / "camera_trajectory.json").string();
+  std::string camera_fp;
+  CameraTrajectoryFile trajectory;
+  {
+    const auto t = std::chrono::steady_clock::now();
+    Fingerprint fp;
+    fp.Add("camera");
+    fp.Add(config_json["camera"].dump());
+    fp.Add(config_json["camera_stage"].dump());
+    AddCaptureBasics(capture, &fp);
+    if (config.camera == RunCameraSource::kGiven) fp.AddFile(capture.Resolve(config.trajectory));
+    if (config.camera == RunCameraSource::kReference) fp.AddFile(capture.Resolve(capture.reference));
+    if (config.camera == RunCameraSource::kAprilTag || config.camera == RunCameraSource::kColmap) {
+      if (!capture.video->file.empty()) fp.AddFile(capture.Resolve(capture.video->file));
+      else for (int f = 0; f < capture.video->num_frames; ++f) fp.AddFile(capture.VideoFramePath(f));
+    }
+    camera_fp = fp.Hex();
+    std::string brief;
+    const bool reuse = reusable("camera", camera_fp, {trajectory_path});
+    if (reuse) {
+      trajectory = ReadCameraTrajectory(trajectory_path);
+      brief = StrCat(trajectory.method, ", ", trajectory.num_valid(), "/", trajectory.num_frames(), " valid");
+    } else {
+      fs::create_directories(camera_dir);
+      switch (config.camera) {
+        case RunCameraSource::kReference: trajectory = TrajectoryFromReference(capture); break;
+        case RunCameraSource::kGiven: trajectory = ReadCameraTrajectory(capture.Resolve(config.trajectory)); break;
+        case RunCameraSource::kAprilTag:
+        case RunCameraSource::kColmap: {
+          CameraStageOptions o = config.camera_stage;
+          o.method = config.camera == RunCameraSource::kColmap ? CameraMethod::kColmap : CameraMethod::kAprilTag;
+          o.work_folder = (out / "camera" / "colmap").string();
+          if (o.method == CameraMethod::kColmap && fs::exists(o.work_folder)) {
+            fs::remove_all(o.work_folder);  // ours: a stale run of this work folder
+          }
+          o.colmap.quiet = options.quiet;
+          if (!o.Check(&problem)) throw Error(StrCat("camera stage options: ", problem));
+          const CameraStageOutput c = RunCameraStage(capture, o, options.quiet);
+          trajectory = c.trajectory;
+          brief = c.summary.BriefReport();
+          report_json["camera"] = {{"brief", brief}, {"colmap", c.summary.colmap_report}};
+          break;
+        }
+      }
+      if (trajectory.num_frames() != capture.video->num_frames) {
+        throw InputError(config.camera == RunCameraSource::kGiven ? capture.Resolve(config.trajectory) : trajectory_path,
+                         "frames: ", trajectory.num_frames(), ", the capture has ", capture.video->num_frames);
+      }
+      WriteCameraTrajectory(trajectory_path, trajectory);
+      if (brief.empty()) brief = StrCat(trajectory.method, ", ", trajectory.num_valid(), "/", trajectory.num_frames(), " valid");
+    }
+    stage_done("camera", camera_fp, reuse, t, brief);
+  }
+
+  // ---- SIP per person.
+  const bool use_reference =
+      config.calibration == "reference" || (config.calibration == "auto" && !capture.reference.empty());
+  InertialStageOptions inertial = config.inertial;
+  inertial.calibration_source = use_reference ? CalibrationSource::kCaptureReference : CalibrationSource::kDeclared;
+  if (!use_reference && inertial.calibration.heading == HeadingSource::kGiven &&
+      inertial.calibration.given_global_from_inertial.empty()) {
+    throw InputError(capture.ManifestPath(),
+                     "has no reference motion to calibrate the IMUs from: run `vipcap sip` with a "
+                     "declared calibration (--calib-pose, --heading) to check it, then give the "
+                     "same declaration here (calibration = declared)");
+  }
+  fs::create_directories(out / "sip");
+  std::vector<InertialStageOutput> sip(capture.persons.size());
+  std::string sip_fp_all;
+  for (size_t p = 0; p < capture.persons.size(); ++p) {
+    const auto t = std::chrono::steady_clock::now();
+    const std::string name = "sip:" + capture.persons[p].id;
+    const std::string path = (out / "sip" / (SafeName(capture.persons[p].id) + ".npz")).string();
+    Fingerprint fp;
+    fp.Add(name);
+    fp.Add(config_json["inertial"].dump());
+    fp.Add(config_json["calibration"].dump());
+    AddCaptureBasics(capture, &fp);
+    fp.AddFile(capture.Resolve(capture.persons[p].imu));
+    if (use_reference) fp.AddFile(capture.Resolve(capture.reference));
+    const std::string sip_fp = fp.Hex();
+    sip_fp_all += sip_fp;
+    const bool reuse = reusable(name, sip_fp, {path});
+    if (reuse) {
+      const Result r = ReadResult(path);
+      BodySequence state = StateFromResult(r);
+      sip[p] = RunInertialStage(capture, capture.persons[p].id, inertial, true, &state);
+    } else {
+      sip[p] = RunInertialStage(capture, capture.persons[p].id, inertial, options.quiet);
+      WriteResult(path, sip[p].result);
+    }
+    report_json["sip"][capture.persons[p].id] = nlohmann::json::parse(FormatStageSummaryJson(sip[p], inertial.sip));
+    stage_done(name, sip_fp, reuse, t, sip[p].summary.BriefReport());
+  }
+
+  // ---- Association.
+  const std::string association_path = (out / kAssociationFileName).string();
+  AssociationFile association;
+  std::vector<FrameDetections> frames;
+  std::string association_fp;
+  {
+    const auto t = std::chrono::steady_clock::now();
+    Fingerprint fp;
+    fp.Add("associate");
+    fp.Add(config_json["associate"].dump());
+    fp.Add(camera_fp);
+    fp.Add(sip_fp_all);
+    fp.AddFile(capture.Resolve(capture.detections->folder));
+    association_fp = fp.Hex();
+    int missing = 0;
+    frames = ReadCaptureDetections(capture, &missing);
+    const bool reuse = reusable("associate", association_fp, {association_path});
+    std::string brief;
+    if (reuse) {
+      association = ReadAssociation(association_path);
+      brief = StrCat(association.wearers.size(), " wearers");
+    } else {
+      std::vector<WearerJoints> wearers;
+      for (size_t p = 0; p < sip.size(); ++p) {
+        wearers.push_back(WearerJointsFromResult(sip[p].result, capture.persons[p].id,
+                                                 capture.video->num_frames, "sip/" + capture.persons[p].id));
+      }
+      AssociationCamera cam;
+      cam.camera_matrix = trajectory.camera_matrix;
+      cam.image_width = trajectory.image_width;
+      cam.image_height = trajectory.image_height;
+      cam.cam_from_world = trajectory.cam_from_world;
+      cam.valid = trajectory.valid;
+      if (!trajectory.metric || trajectory.method == "colmap") {
+        // The association projects the SIP bodies with the camera: it needs the camera in F^G.
+        // A COLMAP gauge (or a board whose frame is not F^G) is not: link it first with the
+        // closed-form alignment the fusion starts from.
+        Progress::Message(kStage, "note: the association assumes the trajectory is in the IMU world frame", options.quiet);
+      }
+      const AssociateStageOutput a = AssociateDetections(frames, capture.detections->format, wearers, cam,
+                                                         config.associate, options.quiet);
+      association = a.association;
+      WriteAssociation(association_path, association, &a.summary);
+      brief = a.summary.BriefReport();
+    }
+    stage_done("associate", association_fp, reuse, t, brief);
+  }
+
+  // ---- Fusion.
+  {
+    const auto t = std::chrono::steady_clock::now();
+    Fingerprint fp;
+    fp.Add("fusion");
+    fp.Add(config_json["fusion"].dump());
+    fp.Add(association_fp);
+    const std::string fusion_fp = fp.Hex();
+    report.result_path = (out / "result.npz").string();
+    report.report_path = (out / "report.json").string();
+    const bool reuse = reusable("fusion", fusion_fp, {report.result_path});
+    std::string brief;
+    if (reuse) {
+      brief = "result.npz unchanged";
+    } else {
+      std::vector<const InertialStageOutput*> ptrs;
+      for (const auto& s : sip) ptrs.push_back(&s);
+      const FusionStageOutput f = RunFusionStage(capture, ptrs, trajectory, association, frames,
+                                                 config.fusion, options.quiet);
+      WriteResult(report.result_path, f.result);
+      brief = f.fusion.summary.BriefReport();
+      const FusionSummary& s = f.fusion.summary;
+      nlohmann::json persons = nlohmann::json::array();
+      for (const auto& p : s.persons) {
+        persons.push_back({{"id", p.id}, {"reprojection_terms", p.reprojection_terms},
+                           {"frames_with_detection", p.frames_with_detection},
+                           {"reprojection_rms_px_initial", p.reprojection_rms_px_initial},
+                           {"reprojection_rms_px", p.reprojection_rms_px},
+                           {"reprojection_inlier_rms_px", p.reprojection_inlier_rms_px},
+                           {"orientation_rms_deg", p.orientation_rms_deg},
+                           {"heading_drift_max_deg", p.heading_drift_max_deg}});
+      }
+      report_json["fusion"] = {{"brief", brief}, {"alignment", s.alignment.BriefReport()},
+                               {"link", CameraLinkName(f.link)},
+                               {"iterations", s.iterations}, {"initial_cost", s.initial_cost},
+                               {"final_cost", s.final_cost}, {"setup_s", s.setup_s},
+                               {"solve_s", s.solve_s}, {"termination", s.termination},
+                               {"camera_rotation_change_rms_deg", s.camera_rotation_change_rms_deg},
+                               {"camera_position_change_rms_m", s.camera_position_change_rms_m},
+                               {"scale", f.fusion.traj_from_world.scale},
+                               {"persons", persons}};
+    }
+    stage_done("fusion", fusion_fp, reuse, t, brief);
+  }
+  report.total_s = Seconds(start);
+  report_json["total_s"] = report.total_s;
+  report_json["capture"] = capture.folder;
+  // A reused fusion keeps the report of the run that made it, plus this run's stage list.
+  if (fs::exists(report.report_path) && !report_json.contains("fusion")) {
+    nlohmann::json old = ReadJsonOrEmpty(report.report_path);
+    if (old.contains("fusion")) report_json["fusion"] = old["fusion"];
+  }
+  WriteTextAtomically(report.report_path, report_json.dump(2) + "\n");
+  return report;
+}
+
+}  // namespace vipcap

@@ -1,0 +1,84 @@
+// `vipcap run`: a capture folder → camera → SIP per wearer → association → fusion → result,
+// every stage's output kept in the work folder (docs/pipeline.md).
+//
+//   OUT/
+//   ├─ config.json                 the effective configuration (every option, defaults filled)
+//   ├─ stages.json                 per stage: the fingerprint of its inputs and options
+//   ├─ camera/camera_trajectory.json  (+ camera/colmap/ for COLMAP)
+//   ├─ sip/<person>.npz            SIP result per wearer (the fusion's start)
+//   ├─ association.json
+//   ├─ result.npz                  the fusion result (3DPW keys + vipcap_ extras)
+//   └─ report.json                 per stage: summaries, residual statistics, timings
+//
+// Resuming: a stage's fingerprint hashes its section of the configuration, the contents of the
+// input files it reads, and the fingerprints of the stages it depends on. A re-run skips every
+// stage whose fingerprint matches stages.json and whose outputs exist, and recomputes from the
+// first changed one (--force recomputes everything). Outputs are written atomically.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "pipeline/associate_stage.h"
+#include "pipeline/camera_stage.h"
+#include "pipeline/fusion_stage.h"
+#include "pipeline/inertial_stage.h"
+
+namespace vipcap {
+
+// Where the camera trajectory comes from.
+enum class RunCameraSource {
+  kAprilTag,   // vipcap camera --method apriltag
+  kColmap,     // vipcap camera --method colmap (aligned to the board when there is one)
+  kGiven,      // a camera_trajectory.json the user gives (RunConfig::trajectory)
+  kReference,  // the capture's reference cameras (synthetic experiments: the ideal camera)
+};
+const char* RunCameraSourceName(RunCameraSource source);
+bool ParseRunCameraSource(const std::string& name, RunCameraSource* source);
+
+struct RunConfig {
+  RunCameraSource camera = RunCameraSource::kAprilTag;  // camera source
+  std::string trajectory;             // kGiven: camera_trajectory.json (relative to the capture)
+  std::string calibration = "auto";   // "auto" (reference when the capture has one, else
+                                      // declared), "reference" or "declared"
+  CameraStageOptions camera_stage;    // detector, board pose, COLMAP
+  InertialStageOptions inertial;      // calibration, SIP
+  AssociateStageOptions associate;    // tracklets, association
+  FusionStageOptions fusion;          // the joint stage
+  bool Check(std::string* problem = nullptr) const;
+};
+
+// The configuration as JSON (every option, with its value) and back. FromJson starts from the
+// defaults and overrides what the JSON has; an unknown key or a wrongly typed value is an
+// InputError naming `path` and the key ("fusion.reprojection_sigma_px: expected a number").
+nlohmann::json RunConfigToJson(const RunConfig& config);
+RunConfig RunConfigFromJson(const nlohmann::json& json, const std::string& path);
+RunConfig ReadRunConfig(const std::string& path);
+// Documentation of every key (one line each: "fusion.reprojection_sigma_px = 4  # detection
+// noise std (px) at confidence 1"), for --print-config and docs/pipeline.md.
+std::string DescribeRunConfig(const RunConfig& config);
+
+struct RunOptions {
+  std::string out;       // work folder (created)
+  bool force = false;    // recompute every stage
+  bool quiet = false;
+};
+
+struct RunStageReport {
+  std::string name;      // camera, sip:<person>, associate, fusion
+  bool reused = false;   // fingerprint matched: outputs loaded
+  double seconds = 0.0;
+  std::string brief;
+};
+
+struct RunReport {
+  std::vector<RunStageReport> stages;
+  std::string result_path, report_path;
+  double total_s = 0.0;
+};
+
+// Runs (or resumes) the pipeline. InputError for bad input (named), Error for failed stages.
+RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config,
+                      const RunOptions& options);
+
+}  // namespace vipcap

@@ -1,0 +1,154 @@
+// Tests for pipeline/run_pipeline.h and pipeline/fusion_stage.h: a small synthetic capture
+// (2 wearers, 2 bystanders, realistic noise incl. heading drift) through camera → SIP →
+// association → fusion; the fusion must beat SIP against the reference; re-runs resume; the
+// configuration round-trips and rejects unknown keys.
+#include "pipeline/run_pipeline.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+
+#include "body/builtin_model.h"
+#include "core/error.h"
+#include "core/file_util.h"
+#include "datasets/evaluate_result.h"
+#include "datasets/synth.h"
+#include "tests/test_util.h"
+
+namespace vipcap {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::TempDir;
+
+SynthOptions SmallTwoPersonCapture(uint64_t seed) {
+  SynthOptions o;
+  o.people = 2;
+  o.bystanders = 2;
+  o.noise = MakeNoiseProfile(SynthProfile::kRealistic);
+  o.seconds = 2.5;
+  o.video_rate_hz = 30.0;
+  o.image_width = 320;
+  o.image_height = 240;
+  o.render_supersample = 1;
+  o.scene_texture_pixels = 128;
+  o.validation_sensors = false;
+  o.seed = seed;
+  return o;
+}
+
+struct Errors {
+  double mpjpe_mm = 0, pa_mpjpe_mm = 0;
+};
+
+Errors Evaluate(const std::string& result_path, const std::string& reference_path) {
+  const Result pred = ReadResult(result_path);
+  const Result ref = ReadResult(reference_path);
+  const BodyModel& model = BuiltinBodyModel();
+  ResultEvaluationOptions o;
+  o.frame = EvaluationFrame::kWorld;
+  const EvaluationReport report = EvaluateResult(pred, result_path, model, ref, reference_path, model, o);
+  Errors e;
+  e.mpjpe_mm = report.pooled.mpjpe_mm;
+  e.pa_mpjpe_mm = report.pooled.pa_mpjpe_mm;
+  return e;
+}
+
+class RunPipelineTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new TempDir();
+    folder_ = new std::string(dir_->File("capture"));
+    WriteSynthCapture(SynthesizeCapture(SmallTwoPersonCapture(3)), *folder_);
+  }
+  static void TearDownTestSuite() {
+    delete folder_;
+    delete dir_;
+  }
+  static TempDir* dir_;
+  static std::string* folder_;
+};
+TempDir* RunPipelineTest::dir_ = nullptr;
+std::string* RunPipelineTest::folder_ = nullptr;
+
+TEST_F(RunPipelineTest, FusionBeatsSipAndResumes) {
+  TempDir tmp;
+  const std::string out = tmp.File("work");
+  const std::string reference = *folder_ + "/reference/result.npz";
+  RunConfig config;
+  config.camera = RunCameraSource::kReference;
+  RunOptions options;
+  options.out = out;
+  options.quiet = true;
+  // The start of the joint solve (SIP poses, translations from the camera alignment).
+  config.fusion.fusion.iterations = 0;
+  const RunReport start = RunPipeline(*folder_, config, options);
+  ASSERT_EQ(start.stages.size(), 5u);  // camera, sip ×2, associate, fusion
+  for (const auto& s : start.stages) EXPECT_FALSE(s.reused) << s.name;
+  const Errors sip = Evaluate(start.result_path, reference);
+
+  // The joint solve: only the fusion stage recomputes.
+  config.fusion.fusion.iterations = 30;
+  const RunReport fused = RunPipeline(*folder_, config, options);
+  for (const auto& s : fused.stages) EXPECT_EQ(s.reused, s.name != "fusion") << s.name;
+  const Errors fusion = Evaluate(fused.result_path, reference);
+  EXPECT_LT(fusion.pa_mpjpe_mm, sip.pa_mpjpe_mm - 2.0);
+  const Result result = ReadResult(fused.result_path);
+  ASSERT_EQ(result.num_persons(), 2);
+  const auto& names = result.residual_names;
+  const int initial = static_cast<int>(std::find(names.begin(), names.end(), "reprojection_rms_px_initial") - names.begin());
+  const int final_rms = static_cast<int>(std::find(names.begin(), names.end(), "reprojection_rms_px") - names.begin());
+  ASSERT_LT(final_rms, static_cast<int>(names.size()));
+  for (int p = 0; p < 2; ++p) {
+    EXPECT_LT(result.residual_stats(p, final_rms), 0.8 * result.residual_stats(p, initial)) << p;
+  }
+  std::printf("start MPJPE %.1f PA %.1f mm; fusion MPJPE %.1f PA %.1f mm\n", sip.mpjpe_mm,
+              sip.pa_mpjpe_mm, fusion.mpjpe_mm, fusion.pa_mpjpe_mm);
+
+  // Re-run unchanged: every stage reused, result untouched.
+  const auto before = fs::last_write_time(fused.result_path);
+  const RunReport again = RunPipeline(*folder_, config, options);
+  for (const auto& s : again.stages) EXPECT_TRUE(s.reused) << s.name;
+  EXPECT_EQ(fs::last_write_time(fused.result_path), before);
+  EXPECT_TRUE(fs::exists(out + "/report.json"));
+  EXPECT_TRUE(fs::exists(out + "/association.json"));
+  EXPECT_TRUE(fs::exists(out + "/camera/camera_trajectory.json"));
+}
+
+TEST(RunConfigTest, RoundTripsAndRejectsUnknownKeys) {
+  RunConfig c;
+  c.fusion.fusion.reprojection_sigma_px = 7.5;
+  c.camera = RunCameraSource::kColmap;
+  c.inertial.sip.mode = SipMode::kSop;
+  const nlohmann::json j = RunConfigToJson(c);
+  const RunConfig back = RunConfigFromJson(j, "config.json");
+  EXPECT_EQ(back.fusion.fusion.reprojection_sigma_px, 7.5);
+  EXPECT_EQ(back.camera, RunCameraSource::kColmap);
+  EXPECT_EQ(back.inertial.sip.mode, SipMode::kSop);
+  EXPECT_EQ(RunConfigToJson(back), j);
+
+  nlohmann::json bad = j;
+  bad["fusion"]["reprojection_sigma"] = 3;
+  try {
+    RunConfigFromJson(bad, "my.json");
+    FAIL() << "unknown key accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("my.json: fusion.reprojection_sigma: unknown key"),
+              std::string::npos)
+        << e.what();
+  }
+  nlohmann::json wrong = j;
+  wrong["fusion"]["iterations"] = "many";
+  EXPECT_THROW(RunConfigFromJson(wrong, "my.json"), InputError);
+  nlohmann::json bad_enum = j;
+  bad_enum["camera"] = "kinect";
+  EXPECT_THROW(RunConfigFromJson(bad_enum, "my.json"), InputError);
+  // The description lists every key with its default.
+  const std::string doc = DescribeRunConfig(RunConfig());
+  EXPECT_NE(doc.find("fusion.reprojection_sigma_px = 4"), std::string::npos) << doc;
+  EXPECT_NE(doc.find("camera_stage.colmap.max_image_size = 1600"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace vipcap
