@@ -55,12 +55,7 @@ int RunAssociate(const AssociateArgs& a) {
     throw InputError(a.camera, "frames: ", trajectory.num_frames(), " entries, the capture has ",
                      num_frames, " video frames");
   }
-  AssociationCamera camera;
-  camera.camera_matrix = trajectory.camera_matrix;
-  camera.image_width = trajectory.image_width;
-  camera.image_height = trajectory.image_height;
-  camera.cam_from_world = trajectory.cam_from_world;
-  camera.valid = trajectory.valid;
+  const AssociationCamera camera = AssociationCameraFromTrajectory(trajectory);
   Progress::Message("associate",
                     StrCat("camera: ", trajectory.num_valid(), "/", num_frames, " valid frames (",
                            trajectory.method, trajectory.metric ? "" : ", not metric", ")"),

@@ -378,4 +378,14 @@ void WriteAssociation(const std::string& path, const AssociationFile& file,
   WriteTextAtomically(path, FormatAssociationJson(file, summary));
 }
 
+AssociationCamera AssociationCameraFromTrajectory(const CameraTrajectoryFile& trajectory) {
+  AssociationCamera camera;
+  camera.camera_matrix = trajectory.camera_matrix;
+  camera.image_width = trajectory.image_width;
+  camera.image_height = trajectory.image_height;
+  camera.cam_from_world = trajectory.cam_from_world;
+  camera.valid = trajectory.valid;
+  return camera;
+}
+
 }  // namespace vipcap

@@ -21,6 +21,7 @@
 #include "datasets/capture.h"
 #include "datasets/openpose.h"
 #include "datasets/result.h"
+#include "pipeline/camera_trajectory_io.h"
 #include "vision/association.h"
 #include "vision/tracklets.h"
 
@@ -52,6 +53,9 @@ struct AssociationCamera {
   std::vector<Eigen::Matrix4d> cam_from_world;                 // N, OpenCV camera
   std::vector<bool> valid;                                     // N
 };
+
+// The camera of a camera_trajectory.json as the association sees it.
+AssociationCamera AssociationCameraFromTrajectory(const CameraTrajectoryFile& trajectory);
 
 struct AssociateStageOptions {
   TrackletOptions tracklets;      // linking of detections into tracklets

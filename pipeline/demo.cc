@@ -158,11 +158,7 @@ DemoReport RunDemo(const DemoOptions& options) {
   sop_options.sip.mode = SipMode::kSop;
   for (const CapturePerson& p : capture.persons) {
     sop.push_back(RunInertialStage(capture, p.id, sop_options, true).result);
-    std::string id = p.id;
-    for (char& c : id) {
-      if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_')) c = '_';
-    }
-    sip.push_back(ReadResult(report.work_folder + "/sip/" + id + ".npz"));
+    sip.push_back(ReadResult(RunSipResultPath(report.work_folder, p.id)));
   }
   Progress::Message("demo", "evaluating against the reference", options.quiet);
   report.rows.push_back(EvaluateRow("SOP", CombineWithCamera(sop, camera), reference, reference_path));

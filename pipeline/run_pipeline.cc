@@ -1,5 +1,6 @@
 #include "pipeline/run_pipeline.h"
 
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -281,11 +282,6 @@ void AddCaptureBasics(const Capture& capture, Fingerprint* fp) {
   if (!capture.board.empty()) fp->AddFile(capture.Resolve(capture.board));
 }
 
-std::string SafeName(const std::string& id) {
-  std::string s;
-  for (char c : id) s += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_') ? c : '_';
-  return s.empty() ? "person" : s;
-}
 
 nlohmann::json ReadJsonOrEmpty(const std::string& path) {
   std::error_code ec;
@@ -413,6 +409,14 @@ std::string DescribeRunConfig(const RunConfig& config) {
   return doc;
 }
 
+std::string RunSipResultPath(const std::string& work_folder, const std::string& person) {
+  std::string name;
+  for (char c : person) {
+    name += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_') ? c : '_';
+  }
+  return (fs::path(work_folder) / "sip" / ((name.empty() ? "person" : name) + ".npz")).string();
+}
+
 RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config_in,
                       const RunOptions& options) {
   const auto start = std::chrono::steady_clock::now();
@@ -535,7 +539,7 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
   for (size_t p = 0; p < capture.persons.size(); ++p) {
     const auto t = std::chrono::steady_clock::now();
     const std::string name = "sip:" + capture.persons[p].id;
-    const std::string path = (out / "sip" / (SafeName(capture.persons[p].id) + ".npz")).string();
+    const std::string path = RunSipResultPath(options.out, capture.persons[p].id);
     Fingerprint fp;
     fp.Add(name);
     fp.Add(config_json["inertial"].dump());
@@ -585,12 +589,7 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
         wearers.push_back(WearerJointsFromResult(sip[p].result, capture.persons[p].id,
                                                  capture.video->num_frames, "sip/" + capture.persons[p].id));
       }
-      AssociationCamera cam;
-      cam.camera_matrix = trajectory.camera_matrix;
-      cam.image_width = trajectory.image_width;
-      cam.image_height = trajectory.image_height;
-      cam.cam_from_world = trajectory.cam_from_world;
-      cam.valid = trajectory.valid;
+      const AssociationCamera cam = AssociationCameraFromTrajectory(trajectory);
       if (!trajectory.metric || trajectory.method == "colmap") {
         // The association projects the SIP bodies with the camera: it needs the camera in F^G.
         // A COLMAP gauge (or a board whose frame is not F^G) is not: link it first with the

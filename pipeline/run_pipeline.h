@@ -77,6 +77,9 @@ struct RunReport {
   double total_s = 0.0;
 };
 
+// WORK/sip/<person>.npz (characters other than letters, digits, '-' and '_' become '_').
+std::string RunSipResultPath(const std::string& work_folder, const std::string& person);
+
 // Runs (or resumes) the pipeline. InputError for bad input (named), Error for failed stages.
 RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config,
                       const RunOptions& options);
