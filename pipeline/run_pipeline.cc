@@ -432,6 +432,10 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
   if (ec || !fs::is_directory(options.out)) {
     throw InputError(options.out, "cannot create the work folder", ec ? ": " + ec.message() : "");
   }
+  if (fs::equivalent(options.out, capture.folder, ec)) {
+    throw InputError(options.out, "is the capture folder: give a separate work folder (--out), "
+                     "vipcap never writes into the capture");
+  }
   const fs::path out(options.out);
   const std::string stages_path = (out / "stages.json").string();
   nlohmann::json stages = options.force ? nlohmann::json::object() : ReadJsonOrEmpty(stages_path);

@@ -36,6 +36,10 @@ TEST(RunCommandTest, AprilTagPipelineOnSynthCapture) {
   const Result r = ReadResult(work + "/result.npz");
   EXPECT_EQ(r.num_persons(), 2);
   EXPECT_EQ(r.num_frames(), 15);
+  // The capture folder as the work folder: refused, nothing written.
+  EXPECT_NE(RunCommand(vipcap + " run " + capture + " --out " + capture + " --quiet", &out), 0);
+  testing::ExpectContains(out, {"is the capture folder"});
+  EXPECT_FALSE(std::filesystem::exists(capture + "/stages.json"));
   // Again: every stage reused.
   ASSERT_EQ(RunCommand(vipcap + " run " + capture + " --out " + work + " --quiet", &out), 0) << out;
   testing::ExpectContains(out, {"camera (reused)", "associate (reused)", "fusion (reused)"});
