@@ -17,14 +17,7 @@
 namespace vipcap {
 namespace {
 
-const BodySetup& SixSensorSetup() {
-  static const BodySetup setup = [] {
-    const BodyModel& model = BuiltinBodyModel();
-    std::vector<double> betas = {0.5, -0.3, 0.2, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0};
-    return MakeBodySetup(model, betas, testing::SipSixSensors(model));
-  }();
-  return setup;
-}
+using testing::SixSensorSetup;
 
 CameraModel TestCamera(bool distorted) {
   CameraModel c;

@@ -19,23 +19,9 @@
 namespace vipcap {
 namespace {
 
+using testing::RandomPose;
 using testing::SipSixSensors;
-
-const BodySetup& SixSensorSetup() {
-  static const BodySetup setup = [] {
-    const BodyModel& model = BuiltinBodyModel();
-    std::vector<double> betas = {0.5, -0.3, 0.2, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0};
-    return MakeBodySetup(model, betas, SipSixSensors(model));
-  }();
-  return setup;
-}
-
-std::vector<double> RandomPose(std::mt19937* rng, double scale) {
-  std::uniform_real_distribution<double> u(-scale, scale);
-  std::vector<double> pose(72);
-  for (double& x : pose) x = u(*rng);
-  return pose;
-}
+using testing::SixSensorSetup;
 
 std::vector<double*> KinematicBlocks(const std::vector<KinematicsCache::BlockRef>& refs,
                                      BodySequence* state) {

@@ -14,23 +14,9 @@
 namespace vipcap {
 namespace {
 
+using testing::RandomPose;
 using testing::SipSixSensors;
-
-std::vector<double> RandomPose(std::mt19937* rng, double scale) {
-  std::uniform_real_distribution<double> u(-scale, scale);
-  std::vector<double> pose(72);
-  for (double& x : pose) x = u(*rng);
-  return pose;
-}
-
-const BodySetup& SixSensorSetup() {
-  static const BodySetup setup = [] {
-    const BodyModel& model = BuiltinBodyModel();
-    std::vector<double> betas = {0.5, -0.3, 0.2, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0};
-    return MakeBodySetup(model, betas, SipSixSensors(model));
-  }();
-  return setup;
-}
+using testing::SixSensorSetup;
 
 TEST(BodySetup, ActiveJointsAreTheSensorChains) {
   const BodySetup& setup = SixSensorSetup();

@@ -91,4 +91,22 @@ inline SipMeasurements MeasurementsOf(const BodySetup& setup, const BodySequence
   return m;
 }
 
+// A pose with every value ~ U(−scale, scale) (rad).
+inline std::vector<double> RandomPose(std::mt19937* rng, double scale) {
+  std::uniform_real_distribution<double> u(-scale, scale);
+  std::vector<double> pose(72);
+  for (double& x : pose) x = u(*rng);
+  return pose;
+}
+
+// The six SIP sensors on the built-in model with a fixed non-zero shape (built once).
+inline const BodySetup& SixSensorSetup() {
+  static const BodySetup setup = [] {
+    const BodyModel& model = BuiltinBodyModel();
+    std::vector<double> betas = {0.5, -0.3, 0.2, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0};
+    return MakeBodySetup(model, betas, SipSixSensors(model));
+  }();
+  return setup;
+}
+
 }  // namespace vipcap::testing
