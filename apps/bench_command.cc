@@ -8,6 +8,7 @@
 #include "apps/commands.h"
 #include "core/error.h"
 #include "core/file_util.h"
+#include "pipeline/demo.h"
 #include "pipeline/sip_accuracy.h"
 #include "pipeline/vision_accuracy.h"
 
@@ -23,9 +24,10 @@ struct AccuracyArgs {
   bool quiet = false;
 };
 
-int RunAccuracy(const AccuracyArgs& args) {
-  SipAccuracyOptions options = args.options;
-  for (const std::string& input : args.inputs) {
+// BVH files and folders of them (sorted) → files.
+std::vector<std::string> ExpandMotions(const std::vector<std::string>& inputs) {
+  std::vector<std::string> motions;
+  for (const std::string& input : inputs) {
     if (fs::is_directory(input)) {
       std::vector<std::string> files;
       for (const auto& e : fs::directory_iterator(input)) {
@@ -33,13 +35,20 @@ int RunAccuracy(const AccuracyArgs& args) {
       }
       std::sort(files.begin(), files.end());
       if (files.empty()) throw InputError(input, "no .bvh files in this folder");
-      options.motions.insert(options.motions.end(), files.begin(), files.end());
+      motions.insert(motions.end(), files.begin(), files.end());
     } else if (fs::exists(input)) {
-      options.motions.push_back(input);
+      motions.push_back(input);
     } else {
       throw InputError(input, "no such file or folder");
     }
   }
+  return motions;
+}
+
+int RunAccuracy(const AccuracyArgs& args) {
+  SipAccuracyOptions options = args.options;
+  const std::vector<std::string> more = ExpandMotions(args.inputs);
+  options.motions.insert(options.motions.end(), more.begin(), more.end());
   if (!args.out.empty()) CheckNotAnInput(args.out, options.motions);
   std::string problem;
   if (!options.Check(&problem)) throw InputError("vipcap bench sip-accuracy", problem);
@@ -65,6 +74,26 @@ int RunVision(const VisionArgs& args) {
   if (!args.out.empty()) {
     WriteTextAtomically(args.out, FormatVisionAccuracyJson(report, args.options));
   }
+  return 0;
+}
+
+struct FusionArgs {
+  std::vector<std::string> inputs;
+  std::string table;
+  DemoOptions options;
+};
+
+int RunFusionBench(const FusionArgs& args) {
+  const std::vector<std::string> motions = ExpandMotions(args.inputs);
+  if (!args.table.empty()) CheckNotAnInput(args.table, motions);
+  DemoOptions o = args.options;
+  o.motion = motions.at(0);  // checked per motion by RunDemo
+  std::string problem;
+  if (!o.Check(&problem)) throw InputError("vipcap bench fusion-accuracy", problem);
+  const FusionAccuracyResult result = RunFusionAccuracy(motions, o);
+  const std::string table = result.FormatTable();
+  std::fputs(table.c_str(), stdout);
+  if (!args.table.empty()) WriteTextAtomically(args.table, table);
   return 0;
 }
 
@@ -128,6 +157,30 @@ void RegisterBenchCommands(CLI::App& app, CommandRegistry& registry) {
   vis->add_option("--work", vo.work_folder, "keep the captures and COLMAP runs here");
   vis->add_flag("--quiet", v->quiet, "no progress on stderr");
   vis->callback([v, &registry] { registry.Select([v] { return RunVision(*v); }); });
+
+  auto f = std::make_shared<FusionArgs>();
+  DemoOptions& fo = f->options;
+  fo.out = "";
+  fo.seconds = 8.0;
+  fo.image_width = 320;
+  fo.image_height = 240;
+  fo.camera = "reference";
+  CLI::App* fus = bench->add_subcommand(
+      "fusion-accuracy",
+      "SOP vs SIP vs fusion on synthetic two-person captures of real mocap (docs/fusion.md)");
+  fus->add_option("inputs", f->inputs, "BVH files or folders of them (CMU mocap), ≥ 2")->required();
+  fus->add_option("--work", fo.out, "work folder (captures, runs, priors)")->required();
+  fus->add_option("--table", f->table, "also write the table here");
+  fus->add_option("--seconds", fo.seconds, "capture length (s)")->capture_default_str();
+  fus->add_option("--people", fo.people, "IMU wearers")->capture_default_str();
+  fus->add_option("--bystanders", fo.bystanders, "people without IMUs")->capture_default_str();
+  fus->add_option("--width", fo.image_width, "image width (px)")->capture_default_str();
+  fus->add_option("--height", fo.image_height, "image height (px)")->capture_default_str();
+  fus->add_option("--fps", fo.video_rate_hz, "video rate (Hz)")->capture_default_str();
+  fus->add_option("--seed", fo.seed, "synth seed")->capture_default_str();
+  fus->add_option("--camera", fo.camera, "camera: reference, apriltag or colmap")->capture_default_str();
+  fus->add_flag("--quiet", fo.quiet, "no progress on stderr");
+  fus->callback([f, &registry] { registry.Select([f] { return RunFusionBench(*f); }); });
 }
 
 }  // namespace vipcap::apps

@@ -12,6 +12,7 @@
 #include "datasets/evaluate_result.h"
 #include "datasets/synth.h"
 #include "pipeline/run_pipeline.h"
+#include "pipeline/sip_accuracy.h"
 
 namespace vipcap {
 
@@ -70,6 +71,7 @@ bool DemoOptions::Check(std::string* problem) const {
   };
   if (out.empty()) return fail("out must not be empty");
   if (!(seconds >= 1.0 && seconds <= 600.0)) return fail("seconds must be in [1, 600]");
+  if (!(video_rate_hz > 0.0)) return fail("video_rate_hz must be > 0");
   if (people < 1 || bystanders < 0) return fail("people >= 1, bystanders >= 0");
   if (image_width < 64 || image_height < 48) return fail("image at least 64 x 48 px");
   RunCameraSource source;
@@ -125,6 +127,7 @@ DemoReport RunDemo(const DemoOptions& options) {
   synth.render_supersample = 1;
   synth.validation_sensors = false;
   synth.seed = options.seed;
+  synth.video_rate_hz = options.video_rate_hz;
   Progress::Message("demo", StrCat("synthesising ", options.people, " wearers + ",
                                    options.bystanders, " bystanders, ", options.seconds, " s of ",
                                    options.motion, " at ", options.image_width, "x",
@@ -140,6 +143,8 @@ DemoReport RunDemo(const DemoOptions& options) {
   // board-aligned COLMAP) trajectory is in the IMU world already. A real capture's board is
   // not, and `auto` (rigid) estimates that rotation.
   config.fusion.link = CameraLinkChoice::kWorld;
+  config.inertial.prior = options.prior;
+  config.fusion.prior = options.prior;
   RunOptions run;
   run.out = report.work_folder;
   run.quiet = options.quiet;
@@ -182,6 +187,64 @@ DemoReport RunDemo(const DemoOptions& options) {
   json["work"] = report.work_folder;
   WriteTextAtomically((out / "demo_report.json").string(), json.dump(2) + "\n");
   return report;
+}
+
+namespace {
+void AddMetrics(const PoseMetrics& m, double w, PoseMetrics* sum) {
+  sum->mpjpe_mm += w * m.mpjpe_mm;
+  sum->pa_mpjpe_mm += w * m.pa_mpjpe_mm;
+  sum->mpjae_deg += w * m.mpjae_deg;
+  sum->angular_error_deg += w * m.angular_error_deg;
+  sum->jitter_m_s3 += w * m.jitter_m_s3;
+  sum->reference_jitter_m_s3 += w * m.reference_jitter_m_s3;
+}
+}  // namespace
+
+FusionAccuracyResult RunFusionAccuracy(const std::vector<std::string>& motions,
+                                       const DemoOptions& base) {
+  if (motions.size() < 2) throw Error("fusion-accuracy: leave-one-out priors need 2+ motion files");
+  FusionAccuracyResult out;
+  fs::create_directories(base.out);
+  Progress progress("fusion-accuracy", static_cast<int>(motions.size()), base.quiet, "motion");
+  for (size_t m = 0; m < motions.size(); ++m) {
+    DemoOptions o = base;
+    const std::string name = fs::path(motions[m]).stem().string();
+    o.motion = motions[m];
+    o.out = (fs::path(base.out) / name).string();
+    fs::create_directories(o.out);
+    o.prior = WriteLeaveOneOutPrior(motions, m, o.out);
+    o.quiet = true;
+    out.motions.push_back(name);
+    out.reports.push_back(RunDemo(o));
+    progress.Update(static_cast<int>(m + 1));
+  }
+  progress.Finish();
+  // Mean rows.
+  const double w = 1.0 / out.reports.size();
+  for (size_t r = 0; r < out.reports[0].rows.size(); ++r) {
+    DemoRow row;
+    row.name = out.reports[0].rows[r].name;
+    row.metrics.mpjpe_mm = row.metrics.pa_mpjpe_mm = row.metrics.mpjae_deg = 0.0;
+    row.metrics.angular_error_deg = row.metrics.jitter_m_s3 = row.metrics.reference_jitter_m_s3 = 0.0;
+    row.camera.ate_rmse_m = row.camera.rotation_error_rmse_deg = 0.0;
+    for (const DemoReport& rep : out.reports) {
+      AddMetrics(rep.rows[r].metrics, w, &row.metrics);
+      row.camera.ate_rmse_m += w * rep.rows[r].camera.ate_rmse_m;
+      row.camera.rotation_error_rmse_deg += w * rep.rows[r].camera.rotation_error_rmse_deg;
+    }
+    out.mean.rows.push_back(row);
+  }
+  for (const DemoReport& rep : out.reports) out.mean.total_s += rep.total_s;
+  return out;
+}
+
+std::string FusionAccuracyResult::FormatTable() const {
+  std::string s;
+  for (size_t m = 0; m < motions.size(); ++m) {
+    s += "== " + motions[m] + "\n" + reports[m].FormatTable();
+  }
+  s += "== mean over " + std::to_string(motions.size()) + " motions\n" + mean.FormatTable();
+  return s;
 }
 
 }  // namespace vipcap

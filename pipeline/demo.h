@@ -18,6 +18,8 @@ struct DemoOptions {
   int image_width = 640, image_height = 480;  // px
   uint64_t seed = 1;
   std::string camera = "apriltag";   // run's camera source (apriltag, colmap, reference)
+  std::string prior = "default";     // pose prior of SIP and the fusion (file or "default")
+  double video_rate_hz = 30.0;       // Hz
   bool quiet = false;
   bool Check(std::string* problem = nullptr) const;
 };
@@ -36,5 +38,17 @@ struct DemoReport {
 };
 
 DemoReport RunDemo(const DemoOptions& options);
+
+// `vipcap bench fusion-accuracy`: the demo's comparison on captures of real mocap (CMU BVH),
+// one per motion, each with a pose prior fitted on the *other* motions (leave-one-out), then the
+// mean over motions. base: everything but motion / prior / out (out = work folder root).
+struct FusionAccuracyResult {
+  std::vector<std::string> motions;
+  std::vector<DemoReport> reports;  // per motion
+  DemoReport mean;                  // rows averaged over motions (camera metrics too)
+  std::string FormatTable() const;
+};
+FusionAccuracyResult RunFusionAccuracy(const std::vector<std::string>& motions,
+                                       const DemoOptions& base);
 
 }  // namespace vipcap

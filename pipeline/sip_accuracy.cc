@@ -42,6 +42,25 @@ struct SiteErrors {
 
 }  // namespace
 
+std::string WriteLeaveOneOutPrior(const std::vector<std::string>& motions, size_t skip,
+                                  const std::string& folder) {
+  VIPCAP_CHECK(skip < motions.size() && motions.size() >= 2, "leave-one-out needs 2+ motions");
+  const std::string name = fs::path(motions[skip]).filename().string();
+  std::vector<std::vector<double>> poses;
+  std::string source = "leave-one-out prior without " + name + ":";
+  for (size_t g = 0; g < motions.size(); ++g) {
+    if (g == skip) continue;
+    std::vector<std::vector<double>> more = PriorPoses(motions[g]);
+    poses.insert(poses.end(), more.begin(), more.end());
+    source += " " + fs::path(motions[g]).filename().string();
+  }
+  const std::vector<int> parents(SmplParents().begin(), SmplParents().end());
+  const PosePrior prior = FitPosePrior(poses, parents, source);
+  const std::string path = (fs::path(folder) / StrCat("prior_without_", name, ".json")).string();
+  WritePosePrior(path, prior);
+  return path;
+}
+
 bool SipAccuracyOptions::Check(std::string* problem) const {
   auto fail = [&](const std::string& what) {
     if (problem != nullptr) *problem = what;
@@ -74,21 +93,9 @@ std::vector<SipAccuracyRow> RunSipAccuracy(const SipAccuracyOptions& options, bo
     const std::string& path = options.motions[f];
     const std::string name = fs::path(path).filename().string();
     // Leave-one-out prior.
-    std::string prior_spec = "default";
-    if (options.leave_one_out) {
-      std::vector<std::vector<double>> poses;
-      std::string source = "sip-accuracy leave-one-out prior without " + name + ":";
-      for (size_t g = 0; g < options.motions.size(); ++g) {
-        if (g == f) continue;
-        std::vector<std::vector<double>> more = PriorPoses(options.motions[g]);
-        poses.insert(poses.end(), more.begin(), more.end());
-        source += " " + fs::path(options.motions[g]).filename().string();
-      }
-      const std::vector<int> parents(SmplParents().begin(), SmplParents().end());
-      const PosePrior prior = FitPosePrior(poses, parents, source);
-      prior_spec = (work / StrCat("prior_without_", name, ".json")).string();
-      WritePosePrior(prior_spec, prior);
-    }
+    const std::string prior_spec = options.leave_one_out
+                                       ? WriteLeaveOneOutPrior(options.motions, f, work.string())
+                                       : std::string("default");
     // The capture.
     SynthOptions so;
     so.motion = path;

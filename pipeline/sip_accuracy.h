@@ -50,6 +50,11 @@ struct SipAccuracyRow {
   double solve_s = 0.0;  // SolveSip wall time
 };
 
+// A pose prior fitted on the BVH files `motions` except motions[skip] (retargeted onto the
+// built-in skeleton, 30 fps), written as folder/prior_without_<file>.json; returns its path.
+std::string WriteLeaveOneOutPrior(const std::vector<std::string>& motions, size_t skip,
+                                  const std::string& folder);
+
 // Runs the experiment; progress on stderr unless quiet. Rows per motion (sop, sip), then the
 // mean over motions ("mean").
 std::vector<SipAccuracyRow> RunSipAccuracy(const SipAccuracyOptions& options, bool quiet = true);
