@@ -11,7 +11,7 @@ namespace {
 
 struct RunArgs {
   std::string capture, out, camera, config, trajectory;
-  bool print_config = false, force = false, quiet = false;
+  bool print_config = false, force = false, overlay = false, quiet = false;
 };
 
 int RunRun(const RunArgs& a) {
@@ -33,6 +33,7 @@ int RunRun(const RunArgs& a) {
   RunOptions options;
   options.out = a.out;
   options.force = a.force;
+  options.overlay = a.overlay;
   options.quiet = a.quiet;
   const RunReport report = RunPipeline(a.capture, config, options);
   for (const RunStageReport& s : report.stages) {
@@ -57,6 +58,8 @@ void RegisterRunCommand(CLI::App& app, CommandRegistry& registry) {
   cmd->add_option("--config", a->config, "JSON configuration (see --print-config)");
   cmd->add_flag("--print-config", a->print_config, "Print every option with its value and exit");
   cmd->add_flag("--force", a->force, "Recompute every stage (ignore stages.json)");
+  cmd->add_flag("--overlay", a->overlay,
+                "Also write overlay/overlay.avi (fitted bodies over the frames) and residuals.png");
   cmd->add_flag("--quiet", a->quiet, "No progress on stderr");
   cmd->callback([&registry, a] { registry.Select([=] { return RunRun(*a); }); });
 }

@@ -452,7 +452,15 @@ Capture ParseCaptureManifest(const std::string& text, const std::string& manifes
     video.first_index = v.Int("first_index", 0);
     c.video = video;
     c.video_rate_hz = top.Number("video_rate_hz");
-    c.video_time_offset_s = top.Number("video_time_offset_s");
+    if (top.Has("video_time_offset_s") && top.Get("video_time_offset_s").is_string()) {
+      if (top.Get("video_time_offset_s").get<std::string>() != "estimate") {
+        top.Fail("video_time_offset_s", "a number (s) or \"estimate\"");
+      }
+      c.estimate_video_time_offset = true;
+      c.video_time_offset_s = 0.0;
+    } else {
+      c.video_time_offset_s = top.Number("video_time_offset_s");
+    }
   } else {
     for (const char* key : {"video_rate_hz", "video_time_offset_s"}) {
       if (top.Has(key)) top.Fail(key, "given without a 'video'");
@@ -522,7 +530,11 @@ std::string FormatCaptureManifest(const Capture& c) {
   doc["imu_rate_hz"] = c.imu_rate_hz;
   if (c.video) {
     doc["video_rate_hz"] = c.video_rate_hz;
-    doc["video_time_offset_s"] = c.video_time_offset_s;
+    if (c.estimate_video_time_offset) {
+      doc["video_time_offset_s"] = "estimate";
+    } else {
+      doc["video_time_offset_s"] = c.video_time_offset_s;
+    }
   }
   doc["persons"] = ordered_json::array();
   for (const CapturePerson& person : c.persons) {

@@ -82,6 +82,9 @@ struct Capture {
   double imu_rate_hz = 0.0;            // nominal IMU sample rate (Hz), > 0
   double video_rate_hz = 0.0;          // video frame rate (Hz), > 0 when there is a video
   double video_time_offset_s = 0.0;    // time of video frame 0 on the IMU clock (s)
+  bool estimate_video_time_offset = false;  // capture.json says "estimate": `vipcap run`
+                                            // estimates it (fusion/time_offset.h) and sets
+                                            // video_time_offset_s; other commands refuse it
   std::vector<CapturePerson> persons;  // ≥ 1
   std::optional<CaptureVideo> video;
   std::optional<CaptureDetections> detections;  // requires video

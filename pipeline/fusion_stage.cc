@@ -235,4 +235,45 @@ FusionStageOutput RunFusionStage(const Capture& capture,
   return out;
 }
 
+TimeOffsetResult EstimateCaptureTimeOffset(const Capture& capture, const TimeOffsetOptions& options,
+                                           bool quiet) {
+  if (!capture.video || !capture.detections) {
+    throw InputError(capture.ManifestPath(), "video_time_offset_s: estimating it needs the video's detections");
+  }
+  std::vector<TimeOffsetWearer> wearers;
+  for (size_t p = 0; p < capture.persons.size(); ++p) {
+    const CapturePerson& person = capture.persons[p];
+    const ImuRecording imu = ReadCaptureImu(capture, static_cast<int>(p));
+    TimeOffsetWearer w;
+    w.person = person.id;
+    for (const CaptureSensor& s : person.sensors) {
+      int proximal = -1, distal = -1;
+      if (s.role != SensorRole::kTracking || !LimbSegmentOfBone(s.bone_joint, &proximal, &distal)) continue;
+      const ImuSensorData* d = imu.Find(s.name);
+      if (d != nullptr && d->num_samples() > 1) w.limbs.push_back(LimbImuSignalFromSensor(*d, s.bone_joint));
+    }
+    wearers.push_back(w);
+  }
+  const std::vector<FrameDetections> frames = ReadCaptureDetections(capture);
+  DetectionSequence detections(frames.size());
+  for (size_t f = 0; f < frames.size(); ++f) {
+    for (const PersonKeypoints& k : frames[f].people) {
+      detections[f].push_back(DetectionToSmplJoints(k.keypoints, capture.detections->format));
+    }
+  }
+  std::vector<KeypointTrack> tracks;
+  for (const Tracklet& t : BuildTracklets(detections)) {
+    KeypointTrack track;
+    for (int i = 0; i < t.size(); ++i) {
+      track.frames.push_back(t.frames[i]);
+      track.keypoints.push_back(detections[t.frames[i]][t.detections[i]]);
+    }
+    tracks.push_back(std::move(track));
+  }
+  Progress::Message(kStage, StrCat("estimating the video time offset from ", tracks.size(),
+                                   " tracklets and ", wearers.size(), " wearer(s)"),
+                    quiet);
+  return EstimateTimeOffset(wearers, tracks, capture.video_rate_hz, options);
+}
+
 }  // namespace vipcap

@@ -23,6 +23,7 @@
 #include "datasets/openpose.h"
 #include "datasets/result.h"
 #include "fusion/fusion.h"
+#include "fusion/time_offset.h"
 #include "pipeline/associate_stage.h"
 #include "pipeline/camera_trajectory_io.h"
 #include "pipeline/inertial_stage.h"
@@ -59,6 +60,13 @@ FusionStageOutput RunFusionStage(const Capture& capture,
                                  const AssociationFile& association,
                                  const std::vector<FrameDetections>& frames,
                                  const FusionStageOptions& options, bool quiet = true);
+
+// The IMU-to-video offset of a capture from its data (fusion/time_offset.h): every wearer's limb
+// tracking sensors (raw orientations: no calibration needed) against the tracklets of the
+// detections (BuildTracklets on DetectionToSmplJoints), wearers unknown. Progress on stderr.
+TimeOffsetResult EstimateCaptureTimeOffset(const Capture& capture,
+                                           const TimeOffsetOptions& options = {},
+                                           bool quiet = true);
 
 // residual_stats names of a fusion result (per person).
 const std::vector<std::string>& FusionStatNames();

@@ -149,6 +149,10 @@ InertialStageOutput RunInertialStage(const Capture& capture, const std::string& 
                                      const BodySequence* given_state) {
   std::string why;
   if (!options.Check(&why)) throw Error(StrCat("inertial stage options: ", why));
+  if (capture.video && capture.estimate_video_time_offset) {
+    throw InputError(capture.ManifestPath(), "video_time_offset_s is \"estimate\": only `vipcap run` "
+                     "estimates it; give the offset in seconds for this command");
+  }
   const int p = FindCapturePerson(capture, person_id);
   const CapturePerson& person = capture.persons[p];
   InertialStageOutput out;

@@ -11,7 +11,11 @@
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/progress.h"
+#include "body/builtin_model.h"
+#include "body/model_io.h"
+#include "datasets/overlay.h"
 #include "datasets/result.h"
+#include "vision/frame_source.h"
 
 namespace vipcap {
 
@@ -423,7 +427,7 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
   std::string problem;
   if (!config_in.Check(&problem)) throw Error(StrCat("run configuration: ", problem));
   RunConfig config = config_in;
-  const Capture capture = ReadCapture(capture_folder);
+  Capture capture = ReadCapture(capture_folder);
   if (!capture.video) throw InputError(capture.ManifestPath(), "has no video: `vipcap run` needs one (use `vipcap sip` for IMU-only captures)");
   if (!capture.detections) throw InputError(capture.ManifestPath(), "has no detections: `vipcap run` needs 2D detections");
   if (options.out.empty()) throw InputError("--out", "a work folder is required");
@@ -523,6 +527,23 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
       if (brief.empty()) brief = StrCat(trajectory.method, ", ", trajectory.num_valid(), "/", trajectory.num_frames(), " valid");
     }
     stage_done("camera", camera_fp, reuse, t, brief);
+  }
+
+  // ---- Time offset (capture.json: "video_time_offset_s": "estimate").
+  if (capture.estimate_video_time_offset) {
+    const auto t = std::chrono::steady_clock::now();
+    const TimeOffsetResult offset = EstimateCaptureTimeOffset(capture, TimeOffsetOptions(), options.quiet);
+    if (!offset.combined.ok) {
+      throw InputError(capture.ManifestPath(), "video_time_offset_s: \"estimate\" failed (",
+                       offset.combined.reason, "); give the offset in seconds");
+    }
+    capture.video_time_offset_s = offset.combined.offset_s;
+    capture.estimate_video_time_offset = false;
+    report_json["time_offset"] = {{"offset_s", offset.combined.offset_s},
+                                  {"peak_correlation", offset.combined.peak_correlation},
+                                  {"second_peak_ratio", offset.combined.second_peak_ratio},
+                                  {"brief", offset.combined.BriefReport()}};
+    stage_done("time-offset", "", false, t, offset.combined.BriefReport());
   }
 
   // ---- SIP per person.
@@ -652,6 +673,37 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
                                {"persons", persons}};
     }
     stage_done("fusion", fusion_fp, reuse, t, brief);
+  }
+  // ---- Overlay (always rewritten when asked: it is cheap and not an input of anything).
+  if (options.overlay) {
+    const auto t = std::chrono::steady_clock::now();
+    const fs::path dir = out / "overlay";
+    fs::create_directories(dir);
+    std::vector<std::string> frame_paths;
+    if (!capture.video->file.empty()) {
+      FrameSource source = FrameSource::FromVideoFile(capture.Resolve(capture.video->file),
+                                                      capture.video->num_frames);
+      frame_paths = source.ExportFrames((dir / "frames").string());
+    } else {
+      for (int f = 0; f < capture.video->num_frames; ++f) frame_paths.push_back(capture.VideoFramePath(f));
+    }
+    const Result fused = ReadResult(report.result_path);
+    std::vector<std::shared_ptr<const BodyModel>> owned;
+    std::vector<const BodyModel*> models;
+    for (const CapturePerson& person : capture.persons) {
+      owned.push_back(LoadBodyModel(person.body_model == "builtin" ? person.body_model
+                                                                   : capture.Resolve(person.body_model)));
+      models.push_back(owned.back().get());
+    }
+    OverlayOptions overlay;
+    overlay.distortion.assign(trajectory.distortion.data(),
+                              trajectory.distortion.data() + trajectory.distortion.size());
+    overlay.fps = capture.video_rate_hz;
+    WriteOverlayVideo(frame_paths, fused, models, (dir / "overlay.avi").string(), overlay, options.quiet);
+    WriteResidualPlot(fused, (dir / "residuals.png").string(), options.quiet);
+    RunStageReport r{"overlay", false, Seconds(t), (dir / "overlay.avi").string()};
+    report.stages.push_back(r);
+    report_json["stages"]["overlay"] = {{"reused", false}, {"seconds", r.seconds}, {"brief", r.brief}};
   }
   report.total_s = Seconds(start);
   report_json["total_s"] = report.total_s;

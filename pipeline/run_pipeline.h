@@ -8,7 +8,8 @@
 //   ├─ sip/<person>.npz            SIP result per wearer (the fusion's start)
 //   ├─ association.json
 //   ├─ result.npz                  the fusion result (3DPW keys + vipcap_ extras)
-//   └─ report.json                 per stage: summaries, residual statistics, timings
+//   ├─ report.json                 per stage: summaries, residual statistics, timings
+//   └─ overlay/ (--overlay)        overlay.avi (fitted bodies over the frames), residuals.png
 //
 // Resuming: a stage's fingerprint hashes its section of the configuration, the contents of the
 // input files it reads, and the fingerprints of the stages it depends on. A re-run skips every
@@ -61,6 +62,8 @@ std::string DescribeRunConfig(const RunConfig& config);
 struct RunOptions {
   std::string out;       // work folder (created)
   bool force = false;    // recompute every stage
+  bool overlay = false;  // also write overlay/overlay.avi (bodies over the frames) and
+                         // overlay/residuals.png (per-frame 2D residuals), datasets/overlay.h
   bool quiet = false;
 };
 

@@ -25,8 +25,11 @@ TEST(RunCommandTest, AprilTagPipelineOnSynthCapture) {
             0)
       << out;
   const std::string work = tmp.File("work");
-  ASSERT_EQ(RunCommand(vipcap + " run " + capture + " --out " + work + " --quiet", &out), 0) << out;
+  ASSERT_EQ(RunCommand(vipcap + " run " + capture + " --out " + work + " --overlay --quiet", &out), 0)
+      << out;
   EXPECT_EQ(out.find("[run]"), std::string::npos) << out;  // --quiet
+  EXPECT_GT(std::filesystem::file_size(work + "/overlay/overlay.avi"), 1000u);
+  EXPECT_GT(std::filesystem::file_size(work + "/overlay/residuals.png"), 1000u);
   testing::ExpectContains(out, {"camera: ", "sip:person0", "sip:person1", "associate: ", "fusion: ",
                                 "result.npz"});
   for (const char* f : {"config.json", "stages.json", "camera/camera_trajectory.json", "sip/person0.npz",

@@ -116,6 +116,56 @@ TEST_F(RunPipelineTest, FusionBeatsSipAndResumes) {
   EXPECT_TRUE(fs::exists(out + "/camera/camera_trajectory.json"));
 }
 
+// capture.json "video_time_offset_s": "estimate": `vipcap run` estimates the offset from limb
+// motion (real, non-periodic mocap: CMU 131_03) to within one video frame; other stages refuse.
+TEST(RunTimeOffsetTest, EstimatesTheOffsetWhenAsked) {
+  VIPCAP_REQUIRE_SHARED_DATA("cmu-mocap");
+  TempDir tmp;
+  SynthOptions o = SmallTwoPersonCapture(2);
+  o.motion = testing::SharedDataPath("cmu-mocap") + "/131_03.bvh";
+  o.seconds = 8.0;
+  o.bystanders = 1;
+  o.video_time_offset_s = 0.37;
+  const std::string folder = tmp.File("capture");
+  WriteSynthCapture(SynthesizeCapture(o), folder);
+  Capture capture = ReadCapture(folder);
+  capture.estimate_video_time_offset = true;
+  capture.video_time_offset_s = 0.0;
+  WriteCaptureManifest(capture);
+  EXPECT_NE(ReadFileText(capture.ManifestPath()).find("\"video_time_offset_s\": \"estimate\""),
+            std::string::npos);
+  // `vipcap sip` (the inertial stage alone) refuses to guess.
+  EXPECT_NE(testing::InputErrorOf([&] { RunInertialStage(ReadCapture(folder), "person0", {}); })
+                .find("only `vipcap run` estimates it"),
+            std::string::npos);
+  const TimeOffsetResult r = EstimateCaptureTimeOffset(ReadCapture(folder));
+  ASSERT_TRUE(r.combined.ok) << r.combined.reason;
+  EXPECT_NEAR(r.combined.offset_s, 0.37, 1.0 / o.video_rate_hz);
+}
+
+TEST(RunTimeOffsetTest, NoUsableMotionIsAClearError) {
+  // Without any detection the estimate cannot be made: one error naming capture.json and the key.
+  TempDir tmp;
+  SynthOptions o = SmallTwoPersonCapture(4);
+  o.seconds = 2.0;
+  const std::string folder = tmp.File("capture");
+  WriteSynthCapture(SynthesizeCapture(o), folder);
+  Capture capture = ReadCapture(folder);
+  capture.estimate_video_time_offset = true;
+  WriteCaptureManifest(capture);
+  for (const auto& e : fs::directory_iterator(capture.Resolve(capture.detections->folder))) {
+    fs::remove(e.path());
+  }
+  RunConfig config;
+  config.camera = RunCameraSource::kReference;
+  RunOptions options;
+  options.out = tmp.File("work");
+  options.quiet = true;
+  const std::string message = testing::InputErrorOf([&] { RunPipeline(folder, config, options); });
+  testing::ExpectContains(message, {"capture.json", "video_time_offset_s", "estimate", "failed",
+                                    "give the offset"});
+}
+
 TEST(RunConfigTest, RoundTripsAndRejectsUnknownKeys) {
   RunConfig c;
   c.fusion.fusion.reprojection_sigma_px = 7.5;
