@@ -2,6 +2,7 @@
 #include "pipeline/associate_stage.h"
 
 #include <cmath>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -112,6 +113,15 @@ bool AssociationFile::Check(std::string* problem) const {
   return true;
 }
 
+void ThrowIfNoDetections(const std::vector<FrameDetections>& frames,
+                         const std::string& detections_folder) {
+  for (const FrameDetections& f : frames) {
+    if (!f.people.empty()) return;
+  }
+  throw InputError(detections_folder, "no detections in any of the ", frames.size(),
+                   " frames: nothing to associate");
+}
+
 AssociateStageOutput AssociateDetections(const std::vector<FrameDetections>& frames,
                                          KeypointFormat format,
                                          const std::vector<WearerJoints>& wearers,
@@ -214,6 +224,7 @@ AssociateStageOutput RunAssociation(const Capture& capture,
   }
   int num_missing = 0;
   const std::vector<FrameDetections> frames = ReadCaptureDetections(capture, &num_missing);
+  ThrowIfNoDetections(frames, (std::filesystem::path(capture.folder) / capture.detections->folder).string());
   Progress::Message("associate",
                     StrCat("read ", frames.size(), " detection frames (", num_missing,
                            " files missing)"),

@@ -115,8 +115,16 @@ AssociateStageOutput AssociateDetections(const std::vector<FrameDetections>& fra
                                          const AssociationCamera& camera,
                                          const AssociateStageOptions& options, bool quiet = true);
 
-// Reads the capture's detections (ReadCaptureDetections) and runs AssociateDetections. wearers
-// must name capture persons (InputError naming capture.json otherwise).
+// InputError naming detections_folder ("no detections in any of the N frames: nothing to
+// associate") when no frame has a detected person at all: a capture whose detector found
+// nobody (or whose files are all missing or empty) is a broken input, not an empty result.
+// Frames with no one, among others that have people, are normal (misses, occlusion).
+void ThrowIfNoDetections(const std::vector<FrameDetections>& frames,
+                         const std::string& detections_folder);
+
+// Reads the capture's detections (ReadCaptureDetections), fails with ThrowIfNoDetections when
+// no frame has any detection, and runs AssociateDetections. wearers must name capture persons
+// (InputError naming capture.json otherwise).
 AssociateStageOutput RunAssociation(const Capture& capture,
                                     const std::vector<WearerJoints>& wearers,
                                     const AssociationCamera& camera,

@@ -33,6 +33,13 @@ struct CameraTrajectoryFile {
   bool Check(std::string* problem = nullptr) const;
 };
 
+// cam_from_world for every frame: invalid frames (no pose) get the pose interpolated between the
+// nearest valid frames before and after (camera centre linearly, rotation by slerp), or the
+// nearest valid one at the ends; all identity when no frame is valid. For outputs that need a
+// camera in every frame (3DPW's cam_poses); the valid flags stay what they were.
+std::vector<Eigen::Matrix4d> FillInvalidCameraPoses(const std::vector<Eigen::Matrix4d>& cam_from_world,
+                                                    const std::vector<bool>& valid);
+
 // InputError naming the file and key on malformed input; writing is atomic.
 CameraTrajectoryFile ReadCameraTrajectory(const std::string& path);
 void WriteCameraTrajectory(const std::string& path, const CameraTrajectoryFile& trajectory);

@@ -29,7 +29,7 @@ Result CombineWithCamera(const std::vector<Result>& persons, const CameraTraject
   for (const Result& p : persons) num_betas = std::max<int>(num_betas, p.betas.cols());
   r.betas = Eigen::MatrixXd::Zero(persons.size(), num_betas);
   r.img_frame_ids = persons[0].img_frame_ids;
-  r.cam_poses = camera.cam_from_world;
+  r.cam_poses = FillInvalidCameraPoses(camera.cam_from_world, camera.valid);
   r.cam_intrinsics = camera.camera_matrix;
   for (size_t p = 0; p < persons.size(); ++p) {
     const Result& in = persons[p];

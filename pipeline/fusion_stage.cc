@@ -174,7 +174,7 @@ FusionStageOutput RunFusionStage(const Capture& capture,
   for (const InertialStageOutput* in : inertial) num_betas = std::max<int>(num_betas, in->result.betas.cols());
   r.betas = Eigen::MatrixXd::Zero(P, num_betas);
   r.img_frame_ids = samplings[0].img_frame_ids;
-  r.cam_poses = out.fusion.cam_from_world;
+  r.cam_poses = FillInvalidCameraPoses(out.fusion.cam_from_world, trajectory.valid);
   r.cam_intrinsics = trajectory.camera_matrix;
   r.residual_names = FusionStatNames();
   r.residual_stats = Eigen::MatrixXd::Zero(P, r.residual_names.size());

@@ -277,14 +277,41 @@ VisionAccuracyReport RunVisionAccuracy(const VisionAccuracyOptions& options, boo
     const std::string folder = (work / "capture").string();
     WriteSynthCapture(synth, folder, SynthOverwrite::kReplacePrevious, quiet);
     const Capture capture = ReadCapture(folder);
-    auto start = std::chrono::steady_clock::now();
-    const CameraStageOutput camera = RunCameraStage(capture, CameraStageOptions(), quiet);
-    TrajectoryRow row = ScoreTrajectory("apriltag", synth, camera.trajectory, 0.02, 0.5);
-    row.seconds = Seconds(start);
-    row.note = camera.summary.BriefReport();
-    report.trajectories.push_back(row);
+    // Runs the AprilTag stage; a stage error (no valid frame at all) becomes the row's note.
+    const auto apriltag_row = [&](const std::string& method, const CameraStageOptions& o,
+                                  CameraStageOutput* out) {
+      const auto start = std::chrono::steady_clock::now();
+      TrajectoryRow row;
+      try {
+        *out = RunCameraStage(capture, o, quiet);
+        row = ScoreTrajectory(method, synth, out->trajectory, 0.02, 0.5);
+        row.note = out->summary.BriefReport();
+      } catch (const Error& e) {
+        row.method = method;
+        row.capture = CaptureLabel(synth);
+        row.frames = synth.num_video_frames();
+        row.target_m = 0.02;
+        row.target_deg = 0.5;
+        row.unaligned = row.sim3 = NaNMetrics(0, "AprilTag stage failed");
+        row.note = StrCat("failed: ", e.what());
+      }
+      row.seconds = Seconds(start);
+      report.trajectories.push_back(row);
+      return row.frames > 0 && row.valid > 0;
+    };
+    CameraStageOutput camera;
+    const bool camera_ok = apriltag_row("apriltag", CameraStageOptions(), &camera);
+    if (options.apriltag_without_conditioning) {
+      CameraStageOptions o;
+      o.board_pose.max_position_std_m = std::numeric_limits<double>::infinity();
+      o.board_pose.max_rotation_std_deg = std::numeric_limits<double>::infinity();
+      CameraStageOutput unconditioned;
+      apriltag_row("apriltag, no conditioning test", o, &unconditioned);
+    }
 
-    if (options.association) {
+    if (options.association && !camera_ok) {
+      report.detections_note = "association not run: the AprilTag stage gave no camera";
+    } else if (options.association) {
       // (c) SIP per wearer, then the association with two cameras.
       std::vector<WearerJoints> wearers;
       for (const CapturePerson& p : capture.persons) {

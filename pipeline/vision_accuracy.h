@@ -7,6 +7,9 @@
 //       (reference/result.npz cam_poses): unaligned (the board corners are in the world, so a
 //       metric AprilTag trajectory must match as is) and after a Sim(3) fit of the camera
 //       centres (Umeyama). Targets 2 cm / 0.5°.
+//   (a') The same with BoardPoseOptions' conditioning test off (apriltag_without_conditioning).
+//       A stage that finds no valid frame at all gives a row with NaN metrics and the error as
+//       its note (and no association rows), not an exception.
 //   (b) COLMAP metric from the board: RunCameraStage (colmap) on a short capture of its own
 //       (colmap_seconds; COLMAP is slow), same metrics. Targets 5 cm / 1°. Skipped with a
 //       note when disabled or the colmap executable is absent.
@@ -92,6 +95,10 @@ struct VisionAccuracyOptions {
   int image_width = 640;                // px, ≥ 64
   int image_height = 480;               // px, ≥ 48
   bool apriltag = true;                 // row (a)
+  bool apriltag_without_conditioning = true;  // row (a'), after (a): the same capture with
+                                              // EstimateBoardPose's conditioning test off
+                                              // (max_position_std_m, max_rotation_std_deg =
+                                              // ∞), to show what the test removes
   bool association = true;              // rows (c); needs apriltag for its camera row
   bool colmap = true;                   // row (b)
   double colmap_seconds = 2.0;          // COLMAP capture length (s), > 0

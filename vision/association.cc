@@ -5,6 +5,9 @@
 #include <limits>
 #include <numeric>
 
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+
 #include "core/error.h"
 
 namespace vipcap {
@@ -61,6 +64,8 @@ bool WearerFrame2D::InView() const {
   return false;
 }
 
+bool WearerFrame2D::HasPrediction() const { return has_joints_in_cam || InView(); }
+
 bool ProjectionOptions::Check() const {
   return min_depth_m > 0.0 && min_limb_length_px >= 0.0 && image_width >= 0 && image_height >= 0;
 }
@@ -69,7 +74,8 @@ bool AssociationOptions::Check() const {
   return max_cost > 0.0 && min_confidence >= 0.0 && min_limb_length_px >= 0.0 &&
          out_of_view_cost >= 0.0 && position_weight >= 0.0 && position_scale_px > 0.0 &&
          min_evidence_frames >= 1 && max_exchange_rounds >= 0 && relative_max_cost >= 0.0 &&
-         min_adaptive_max_cost >= 0.0;
+         min_adaptive_max_cost >= 0.0 && min_align_keypoints >= 3 && align_iterations >= 0 &&
+         align_robust_scale_px > 0.0 && tracklet_cost_quantile <= 1.0;
 }
 
 std::string AssociationSummary::BriefReport() const {
@@ -113,6 +119,17 @@ WearerFrame2D ProjectWearerFrame(const Eigen::Matrix<double, kSmplNumJoints, 3>&
     out.limb_direction[l] = d / len;
     out.limb_visible[l] = true;
   }
+  out.camera_matrix = camera_matrix;
+  for (int j = 0; j < kSmplNumJoints; ++j) {
+    const Eigen::Vector3d joint_in_cam =
+        rotation * joints_in_world.row(j).transpose() + translation;
+    if (joint_in_cam.allFinite()) {
+      out.joints_in_cam.row(j) = joint_in_cam.transpose();
+      out.has_joints_in_cam = true;
+    } else {
+      out.joints_in_cam.row(j).setConstant(std::numeric_limits<double>::quiet_NaN());
+    }
+  }
   if (options.with_position) {
     out.has_position = true;
     out.joint_px = px;
@@ -121,15 +138,116 @@ WearerFrame2D ProjectWearerFrame(const Eigen::Matrix<double, kSmplNumJoints, 3>&
   return out;
 }
 
+bool AlignWearerToDetection(const DetectionKeypoints& detection, const WearerFrame2D& wearer,
+                            const AssociationOptions& options, Eigen::Vector3d* t_in_cam) {
+  VIPCAP_CHECK(detection.rows() == kSmplNumJoints, "detections need ", kSmplNumJoints,
+               " keypoints in SMPL-joint order, got ", detection.rows());
+  if (!wearer.has_joints_in_cam) return false;
+  const Eigen::Matrix3d& k = wearer.camera_matrix;
+  const Eigen::Matrix3d k_inv = k.inverse();
+  if (!k_inv.allFinite()) return false;
+  // Shared keypoints: P_j (camera frame, m) and the detection's normalised image point (a, b).
+  std::vector<int> joints;
+  std::vector<Eigen::Vector2d> ray;
+  for (int j = 0; j < kSmplNumJoints; ++j) {
+    if (!Usable(detection, j, options.min_confidence) || !wearer.joints_in_cam.row(j).allFinite())
+      continue;
+    const Eigen::Vector3d m = k_inv * Eigen::Vector3d(detection(j, 0), detection(j, 1), 1.0);
+    if (!m.allFinite() || std::abs(m.z()) < kEps) continue;
+    joints.push_back(j);
+    ray.emplace_back(m.x() / m.z(), m.y() / m.z());
+  }
+  const int n = static_cast<int>(joints.size());
+  if (n < options.min_align_keypoints) return false;
+  // (P + t)_x = a (P + t)_z and (P + t)_y = b (P + t)_z: linear in t,
+  //   t_x − a t_z = a P_z − P_x,   t_y − b t_z = b P_z − P_y.
+  std::vector<double> weight(n);
+  for (int i = 0; i < n; ++i) weight[i] = detection(joints[i], 2);
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  for (int iteration = 0; iteration <= options.align_iterations; ++iteration) {
+    Eigen::Matrix3d normal = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector3d p = wearer.joints_in_cam.row(joints[i]).transpose();
+      const double a = ray[i].x(), b = ray[i].y();
+      const Eigen::Vector3d row_x(1.0, 0.0, -a), row_y(0.0, 1.0, -b);
+      normal += weight[i] * (row_x * row_x.transpose() + row_y * row_y.transpose());
+      rhs += weight[i] * (row_x * (a * p.z() - p.x()) + row_y * (b * p.z() - p.y()));
+    }
+    const Eigen::Vector3d next = normal.ldlt().solve(rhs);
+    if (!next.allFinite()) return false;
+    t = next;
+    if (iteration == options.align_iterations) break;
+    // Cauchy re-weighting by the reprojection error (px): outliers, swapped sides.
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector3d q = wearer.joints_in_cam.row(joints[i]).transpose() + t;
+      if (!(q.z() > kEps)) {
+        weight[i] = 0.0;
+        continue;
+      }
+      const Eigen::Vector3d h = k * (q / q.z());
+      const double e = std::hypot(h.x() - detection(joints[i], 0), h.y() - detection(joints[i], 1));
+      const double r = e / options.align_robust_scale_px;
+      weight[i] = detection(joints[i], 2) / (1.0 + r * r);
+    }
+  }
+  *t_in_cam = t;
+  return true;
+}
+
+namespace {
+
+// The wearer's prediction with its joints moved by t (camera frame): limb directions of the
+// re-projected joints; a joint is usable when it is in front of the camera.
+WearerFrame2D MovedPrediction(const WearerFrame2D& wearer, const Eigen::Vector3d& t,
+                              double min_depth_m, double min_limb_length_px) {
+  WearerFrame2D out;
+  std::array<bool, kSmplNumJoints> visible{};
+  Eigen::Matrix<double, kSmplNumJoints, 2> px = Eigen::Matrix<double, kSmplNumJoints, 2>::Zero();
+  for (int j = 0; j < kSmplNumJoints; ++j) {
+    const Eigen::Vector3d q = wearer.joints_in_cam.row(j).transpose() + t;
+    if (!q.allFinite() || !(q.z() > min_depth_m)) continue;
+    const Eigen::Vector3d h = wearer.camera_matrix * (q / q.z());
+    px.row(j) = h.head<2>().transpose();
+    visible[j] = h.head<2>().allFinite();
+  }
+  const auto& limbs = AssociationLimbs();
+  for (int l = 0; l < kNumAssociationLimbs; ++l) {
+    out.limb_direction[l].setZero();
+    const int a = limbs[l].from_joint, b = limbs[l].to_joint;
+    if (!visible[a] || !visible[b]) continue;
+    const Eigen::Vector2d d = (px.row(b) - px.row(a)).transpose();
+    const double len = d.norm();
+    if (!(len >= min_limb_length_px) || len <= 0.0) continue;
+    out.limb_direction[l] = d / len;
+    out.limb_visible[l] = true;
+  }
+  out.joint_px = px;
+  out.joint_visible = visible;
+  return out;
+}
+
+}  // namespace
+
 double DetectionWearerCost(const DetectionKeypoints& detection, const WearerFrame2D& wearer,
                            const AssociationOptions& options) {
   VIPCAP_CHECK(detection.rows() == kSmplNumJoints, "detections need ", kSmplNumJoints,
                " keypoints in SMPL-joint order, got ", detection.rows());
-  if (!wearer.InView()) return options.out_of_view_cost;
+  const bool align = options.align_translation && wearer.has_joints_in_cam;
+  if (!align && !wearer.InView()) return options.out_of_view_cost;
+  WearerFrame2D moved;
+  if (align) {
+    Eigen::Vector3d t;
+    if (!AlignWearerToDetection(detection, wearer, options, &t)) {
+      return std::numeric_limits<double>::quiet_NaN();
+    }
+    moved = MovedPrediction(wearer, t, /*min_depth_m=*/1e-3, options.min_limb_length_px);
+  }
+  const WearerFrame2D& prediction = align ? moved : wearer;
   const auto& limbs = AssociationLimbs();
   double limb_sum = 0.0, limb_weight = 0.0;
   for (int l = 0; l < kNumAssociationLimbs; ++l) {
-    if (!wearer.limb_visible[l]) continue;
+    if (!prediction.limb_visible[l]) continue;
     const int a = limbs[l].from_joint, b = limbs[l].to_joint;
     if (!Usable(detection, a, options.min_confidence) ||
         !Usable(detection, b, options.min_confidence)) {
@@ -139,7 +257,7 @@ double DetectionWearerCost(const DetectionKeypoints& detection, const WearerFram
     const double len = d.norm();
     if (!(len >= options.min_limb_length_px) || len <= 0.0) continue;
     const Eigen::Vector2d u = d / len;
-    const Eigen::Vector2d& p = wearer.limb_direction[l];
+    const Eigen::Vector2d& p = prediction.limb_direction[l];
     const double cross = u.x() * p.y() - u.y() * p.x();
     const double angle = std::atan2(std::abs(cross), u.dot(p));  // [0, π]
     const double w = std::min(detection(a, 2), detection(b, 2));
@@ -182,6 +300,7 @@ Eigen::MatrixXd TrackletWearerCosts(const DetectionSequence& detections,
     for (int w = 0; w < num_wearers; ++w) {
       double sum = 0.0;
       int n = 0;
+      std::vector<double> frame_costs;
       for (int i = 0; i < tr.size(); ++i) {
         const int f = tr.frames[i];
         VIPCAP_CHECK(f >= 0 && f < static_cast<int>(detections.size()) && tr.detections[i] >= 0 &&
@@ -192,8 +311,20 @@ Eigen::MatrixXd TrackletWearerCosts(const DetectionSequence& detections,
         if (std::isnan(c)) continue;
         sum += c;
         ++n;
+        frame_costs.push_back(c);
       }
-      cost(t, w) = n >= options.min_evidence_frames ? sum / n : kInf;
+      if (n < options.min_evidence_frames) {
+        cost(t, w) = kInf;
+      } else if (options.tracklet_cost_quantile < 0.0) {
+        cost(t, w) = sum / n;
+      } else {
+        // Linear interpolation between order statistics (the median of 2 is their mean).
+        std::sort(frame_costs.begin(), frame_costs.end());
+        const double at = options.tracklet_cost_quantile * (n - 1);
+        const int lo = static_cast<int>(std::floor(at));
+        const int hi = std::min(n - 1, lo + 1);
+        cost(t, w) = frame_costs[lo] + (at - lo) * (frame_costs[hi] - frame_costs[lo]);
+      }
     }
   }
   return cost;

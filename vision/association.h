@@ -3,11 +3,13 @@
 //
 // Evidence: for every wearer and frame, the caller predicts the 2D directions of a fixed set of
 // limbs (AssociationLimbs(): upper/lower arms and legs, torso, shoulder and hip lines) from the
-// wearer's IMU-only (SIP) joints projected with the camera — ProjectWearerFrame does that. Limb
-// *directions* do not depend on the unknown global translation of the IMU-only pose. A detection
-// gives the same directions from its keypoints (SMPL-joint order).
+// wearer's IMU-only (SIP) joints projected with the camera — ProjectWearerFrame does that. The
+// IMU-only pose's global translation is unknown (SIP's is metres off) and under perspective it
+// bends the projected directions, so each (detection, wearer) pair first fits its own
+// camera-frame translation (AlignWearerToDetection) and compares the directions of the moved
+// joints. A detection gives the same directions from its keypoints (SMPL-joint order).
 //
-// Cost of (tracklet, wearer) = mean over the tracklet's frames with evidence of the frame cost,
+// Cost of (tracklet, wearer) = median over the tracklet's frames with evidence of the frame cost,
 // where the frame cost is the confidence-weighted mean over limbs visible in both of the angular
 // distance angle(d_detected, d_predicted) / π ∈ [0, 1] (+ position_weight × the capped,
 // normalised 2D distance to the predicted joints when the caller gives positions). A frame where
@@ -69,8 +71,18 @@ struct WearerFrame2D {
   Eigen::Matrix<double, kSmplNumJoints, 2> joint_px =
       Eigen::Matrix<double, kSmplNumJoints, 2>::Zero();
   std::array<bool, kSmplNumJoints> joint_visible{};
-  // Whether the wearer is predicted in view at all (any limb or joint visible).
+  // The wearer's joints in the camera frame (m, OpenCV camera) and the pinhole K, for the
+  // per-detection translation fit (AssociationOptions::align_translation). ProjectWearerFrame
+  // fills them; a hand-made prediction without them is compared by limb_direction only.
+  bool has_joints_in_cam = false;
+  Eigen::Matrix<double, kSmplNumJoints, 3> joints_in_cam =
+      Eigen::Matrix<double, kSmplNumJoints, 3>::Zero();  // rows non-finite = unknown joint
+  Eigen::Matrix3d camera_matrix = Eigen::Matrix3d::Identity();
+  // Whether the wearer is predicted in view at all (any limb or joint visible) at the IMU-only
+  // pose's own global translation (which SIP does not know well: see align_translation).
   bool InView() const;
+  // Whether there is any prediction: InView(), or joints to fit to a detection.
+  bool HasPrediction() const;
 };
 
 struct ProjectionOptions {
@@ -100,6 +112,22 @@ struct AssociationOptions {
   double position_scale_px = 100;  // distance at which the position term saturates at 1, px
   int min_evidence_frames = 1;     // tracklets with fewer frames with evidence stay unassigned
   int max_exchange_rounds = 50;    // cap on coordinate-ascent sweeps over all wearers
+  // Translation fit (docs/association.md, "Unknown global translation"): the IMU-only pose's
+  // global translation is unknown (SIP holds frame 0 at the origin and follows a walk poorly:
+  // metres off), and at a wrong translation perspective bends the projected limb directions.
+  // With align_translation, each (detection, wearer) pair first gets the camera-frame
+  // translation t that best puts the wearer's joints (WearerFrame2D::joints_in_cam) onto the
+  // detection's keypoints (linear least squares with known rotation, then robust IRLS), and
+  // the limb directions are those of the joints moved by t. Needs has_joints_in_cam; the wearer
+  // then counts as in view whenever it has joints (its own translation says nothing).
+  bool align_translation = true;
+  int min_align_keypoints = 4;          // fewer shared keypoints: no evidence from this frame
+  int align_iterations = 3;             // IRLS re-weightings after the first solve
+  double align_robust_scale_px = 15.0;  // Cauchy scale of the reprojection residual, px
+  // Tracklet cost = this quantile of its frames' costs (0.5 = the median). Robust to the odd
+  // bad frame (a left/right swap, an occluded or merged detection), which a mean lets tip the
+  // balance towards a lookalike bystander: docs/association.md, "Tracklet cost".
+  double tracklet_cost_quantile = 0.5;  // in [0, 1]; < 0 = the plain mean
   // Adaptive threshold (pass 2, 0 disables): wearer w keeps max_cost_w = clamp(relative_max_cost
   // × its reference cost, min_adaptive_max_cost, max_cost), the reference being the
   // frame-weighted median cost of the tracklets pass 1 gave it; then the assignment is re-solved.
@@ -130,6 +158,13 @@ struct AssociationResult {
 // (no limb visible in both and no position term). Exposed for tests and diagnostics.
 double DetectionWearerCost(const DetectionKeypoints& detection, const WearerFrame2D& wearer,
                            const AssociationOptions& options = {});
+
+// The camera-frame translation t (m) that best puts wearer.joints_in_cam + t onto the
+// detection's keypoints (confidence-weighted, Cauchy-robust reprojection; see
+// align_translation). False when the wearer has no joints or fewer than min_align_keypoints
+// keypoints are shared. Exposed for tests and diagnostics.
+bool AlignWearerToDetection(const DetectionKeypoints& detection, const WearerFrame2D& wearer,
+                            const AssociationOptions& options, Eigen::Vector3d* t_in_cam);
 
 // Costs per (tracklet, wearer). predicted[w][f] for every wearer and every frame.
 Eigen::MatrixXd TrackletWearerCosts(const DetectionSequence& detections,

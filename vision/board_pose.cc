@@ -4,10 +4,13 @@
 #include <opengv/sac/Ransac.hpp>
 #include <opengv/sac_problems/absolute_pose/AbsolutePoseSacProblem.hpp>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
+#include <ceres/rotation.h>
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
@@ -132,6 +135,58 @@ bool PlaneNormal(const std::vector<Corner>& corners, const std::vector<int>& use
   return true;
 }
 
+// One corner's residual about a fixed pose (R̂, ĉ) for the covariance (step 8):
+// x_in_cam = Exp(ω) R̂ (X − ĉ − δc), residual = K π(x_in_cam) − observed (px, order u, v).
+// Parameters ω (3, rad, camera frame) and δc (3, m, world); evaluated at δ = 0 only.
+struct CornerAboutPose {
+  template <typename T>
+  bool operator()(const T* const omega, const T* const delta_centre, T* residual) const {
+    const Eigen::Matrix<T, 3, 1> p =
+        R.cast<T>() * (corner_in_world.cast<T>() - centre.cast<T>() -
+                       Eigen::Map<const Eigen::Matrix<T, 3, 1>>(delta_centre));
+    T x[3];
+    ceres::AngleAxisRotatePoint(omega, p.data(), x);
+    if (!(x[2] > T(1e-9))) {
+      residual[0] = residual[1] = T(0);
+      return true;
+    }
+    const T xn = x[0] / x[2], yn = x[1] / x[2];
+    residual[0] = K(0, 0) * xn + K(0, 1) * yn + K(0, 2) - observed_px.x();
+    residual[1] = K(1, 1) * yn + K(1, 2) - observed_px.y();
+    return true;
+  }
+  const Eigen::Vector2d observed_px;
+  const Eigen::Vector3d corner_in_world;
+  const Eigen::Matrix3d R;
+  const Eigen::Vector3d centre;
+  const Eigen::Matrix3d K;
+};
+
+// JᵀJ (6 × 6, order ω, δc) and the sum of squared residuals of `used` corners at (R, t).
+Eigen::Matrix<double, 6, 6> PoseInformation(const std::vector<Corner>& corners,
+                                            const std::vector<int>& used,
+                                            const Eigen::Matrix3d& K, const Eigen::Matrix3d& R,
+                                            const Eigen::Vector3d& t, double* ssr) {
+  const Eigen::Vector3d centre = -R.transpose() * t;
+  Eigen::Matrix<double, 6, 6> JtJ = Eigen::Matrix<double, 6, 6>::Zero();
+  *ssr = 0;
+  const double zero[3] = {0, 0, 0};
+  const double* parameters[2] = {zero, zero};
+  for (const int i : used) {
+    ceres::AutoDiffCostFunction<CornerAboutPose, 2, 3, 3> cost(
+        new CornerAboutPose{corners[i].undistorted_px, corners[i].in_world, R, centre, K});
+    double residual[2];
+    Eigen::Matrix<double, 2, 3, Eigen::RowMajor> J_omega, J_centre;
+    double* jacobians[2] = {J_omega.data(), J_centre.data()};
+    cost.Evaluate(parameters, residual, jacobians);
+    Eigen::Matrix<double, 2, 6> J;
+    J << J_omega, J_centre;
+    JtJ += J.transpose() * J;
+    *ssr += residual[0] * residual[0] + residual[1] * residual[1];
+  }
+  return JtJ;
+}
+
 }  // namespace
 
 bool BoardPoseOptions::Check(std::string* problem) const {
@@ -167,6 +222,15 @@ bool BoardPoseOptions::Check(std::string* problem) const {
   }
   if (!(coplanar_tolerance >= 0.0)) {
     return Fail(problem, StrCat("coplanar_tolerance ", coplanar_tolerance, " < 0"));
+  }
+  if (!(corner_sigma_px > 0.0 && std::isfinite(corner_sigma_px))) {
+    return Fail(problem, StrCat("corner_sigma_px ", corner_sigma_px, " not > 0"));
+  }
+  if (!(max_position_std_m > 0.0)) {
+    return Fail(problem, StrCat("max_position_std_m ", max_position_std_m, " not > 0"));
+  }
+  if (!(max_rotation_std_deg > 0.0)) {
+    return Fail(problem, StrCat("max_rotation_std_deg ", max_rotation_std_deg, " not > 0"));
   }
   return true;
 }
@@ -384,6 +448,42 @@ BoardPose EstimateBoardPose(const std::vector<AprilTagDetection>& detections,
   if (!(worst <= options.ransac_threshold_px)) {
     return Invalid(pose, StrCat("a corner reprojects ", worst, " px off after refinement"));
   }
+
+  // 8. Conditioning: first-order covariance of (rotation, camera centre).
+  double ssr = 0;
+  const Eigen::Matrix<double, 6, 6> information = PoseInformation(corners, used, K, R, t, &ssr);
+  const int dof = 2 * static_cast<int>(used.size()) - 6;
+  pose.noise_sigma_px = std::max(options.corner_sigma_px,
+                                 dof > 0 ? std::sqrt(ssr / dof) : options.corner_sigma_px);
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eigen(information);
+  const double largest = eigen.eigenvalues().maxCoeff();
+  if (eigen.info() != Eigen::Success || !(eigen.eigenvalues().minCoeff() > 1e-12 * largest)) {
+    pose.position_std_m = pose.rotation_std_deg = std::numeric_limits<double>::infinity();
+    return Invalid(pose, StrCat("poorly conditioned: the corners do not determine the pose "
+                                "(JᵀJ singular, ", used_tags, " tags)"));
+  }
+  const double variance = pose.noise_sigma_px * pose.noise_sigma_px;
+  pose.covariance = variance * eigen.eigenvectors() *
+                    eigen.eigenvalues().cwiseInverse().asDiagonal() *
+                    eigen.eigenvectors().transpose();
+  const auto worst_axis_std = [](const Eigen::Matrix3d& block) {
+    return std::sqrt(std::max(0.0, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(
+                                       block, Eigen::EigenvaluesOnly)
+                                       .eigenvalues()
+                                       .maxCoeff()));
+  };
+  pose.rotation_std_deg = worst_axis_std(pose.covariance.topLeftCorner<3, 3>()) * 180.0 / M_PI;
+  pose.position_std_m = worst_axis_std(pose.covariance.bottomRightCorner<3, 3>());
+  if (!(pose.position_std_m <= options.max_position_std_m) ||
+      !(pose.rotation_std_deg <= options.max_rotation_std_deg)) {
+    return Invalid(pose, StrCat("poorly conditioned: predicted 1-sigma camera centre ",
+                                pose.position_std_m * 100.0, " cm (max_position_std_m ",
+                                options.max_position_std_m * 100.0, " cm), rotation ",
+                                pose.rotation_std_deg, " deg (max_rotation_std_deg ",
+                                options.max_rotation_std_deg, ") from ", used_tags, " tags, ",
+                                pose.noise_sigma_px, " px corner noise"));
+  }
+
   pose.cam_from_world.topLeftCorner<3, 3>() = R;
   pose.cam_from_world.topRightCorner<3, 1>() = t;
   pose.valid = true;

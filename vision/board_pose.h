@@ -37,6 +37,20 @@
 //  7. Checks; any failure leaves valid = false with a reason — the pose is never guessed:
 //     ≥ min_tags used tags, a usable Ceres solution, every used corner in front of the
 //     camera, RMS reprojection ≤ max_rms_px and every corner's error ≤ ransac_threshold_px.
+//  8. Conditioning. The first-order covariance of the pose from the corner residuals,
+//     Σ = σ² (JᵀJ)⁻¹, J the Jacobian (2N × 6) of the N used corners' residuals (undistorted px)
+//     with respect to δ = (ω, δc): cam_from_world rotation R = Exp(ω) R̂ (ω in the camera frame,
+//     rad) and camera centre c = ĉ + δc (world, m), x_in_cam = R (X − c). σ (px, per
+//     coordinate) = max(corner_sigma_px, √(SSR / (2N − 6))): the assumed corner noise, raised
+//     when the residuals show more. Reported as the 1σ along the worst axis (√ of the largest
+//     eigenvalue) of the centre block (position_std_m) and of the rotation block
+//     (rotation_std_deg). Above max_position_std_m or max_rotation_std_deg the frame is
+//     invalid ("poorly conditioned: ..."): a few small or distant tags give a pose that fits
+//     its corners but whose centre is centimetres off along the viewing direction, which no
+//     residual test can see. Checked against the empirical scatter of a seeded noise sweep
+//     (tests: within a factor 1.5). Limits: first order and local (a planar mirror far away
+//     is step 6's job); Gaussian, independent corner noise (detector errors on rendered or
+//     real images are partly systematic, so the true error can exceed the prediction).
 //
 // Limits. The residual lives in the undistorted image (ideal pinhole with the same K), so the
 // RMS is in undistorted pixels — equal to image pixels for zero distortion and close to them for
@@ -89,6 +103,19 @@ struct BoardPoseOptions {
   double coplanar_tolerance = 0.1;          // σ₃/σ₁ of the centred used corners below this:
                                             // planar enough for step 6 (panels a few degrees
                                             // apart keep the ambiguity), ≥ 0
+  // Conditioning (step 8). Defaults from issue 5's AprilTag targets (trajectory ATE ≤ 2 cm,
+  // rotation ≤ 0.5°) and a threshold sweep on `vipcap bench vision-accuracy` captures
+  // (realistic, 640×480, seed 1; docs/camera-trajectory.md, Accuracy): the σ floor of 0.5 px
+  // is conservative (the detector's corner RMS there is ~0.2 px), so 5 cm at 0.5 px is ~2 cm
+  // at the observed noise; 5 cm / 0.5° kept 15/20 frames (2 s) and 52/60 (6 s) with
+  // unaligned ATE RMSE 1.0 and 0.8 cm, rotation 0.12° and 0.11°; 1 cm / 0.3° kept 0/20.
+  // Use infinity to disable either test.
+  double corner_sigma_px = 0.5;             // assumed corner noise per coordinate (px): the
+                                            // floor of the σ used, > 0
+  double max_position_std_m = 0.05;         // predicted 1σ camera centre (worst axis) above →
+                                            // invalid (m), > 0
+  double max_rotation_std_deg = 0.5;        // predicted 1σ rotation (worst axis) above →
+                                            // invalid (deg), > 0
   // On failure returns false and says which field.
   bool Check(std::string* problem = nullptr) const;
 };
@@ -104,6 +131,13 @@ struct BoardPose {
   double mirror_rms_px = -1.0;        // planar: RMS of the refined mirror solution (px),
                                       // −1 when not evaluated or it failed (behind the camera)
   double mirror_angle_deg = -1.0;     // planar: rotation between the two solutions (deg), or −1
+  // Conditioning (step 8; −1 / zero when not reached). Evaluated for every pose that passed
+  // step 7, so an invalid "poorly conditioned" frame still reports them.
+  double noise_sigma_px = -1.0;       // σ used: max(corner_sigma_px, residual estimate) (px)
+  double position_std_m = -1.0;       // predicted 1σ of the camera centre, worst axis (m)
+  double rotation_std_deg = -1.0;     // predicted 1σ of the rotation, worst axis (deg)
+  // Σ = σ² (JᵀJ)⁻¹ of δ = (ω (rad, camera frame, R = Exp(ω) R̂), δc (m, world)), in that order.
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
   std::string reason;                 // why invalid (empty when valid)
 };
 

@@ -173,7 +173,8 @@ bool ColmapRunnerOptions::Check() const {
          tri_min_angle_deg > 0.0 && filter_min_tri_angle_deg > 0.0 &&
          init_min_num_inliers > 0 && abs_pose_min_num_inliers > 0 &&
          min_registered_fraction >= 0.0 && min_registered_fraction <= 1.0 &&
-         (num_threads == -1 || num_threads > 0);
+         (num_threads == -1 || num_threads > 0) &&
+         (mapper_num_threads == -1 || mapper_num_threads > 0);
 }
 
 std::string ColmapRunSummary::BriefReport() const {
@@ -298,7 +299,7 @@ ColmapRunSummary RunColmap(const std::string& image_folder, const std::string& w
   };
   std::vector<std::string> map = {
       "--database_path", database, "--image_path", image_folder, "--output_path", sparse,
-      "--Mapper.num_threads", threads, "--Mapper.init_min_tri_angle", num(options.init_min_tri_angle_deg),
+      "--Mapper.num_threads", std::to_string(options.mapper_num_threads), "--Mapper.init_min_tri_angle", num(options.init_min_tri_angle_deg),
       "--Mapper.init_min_num_inliers", std::to_string(options.init_min_num_inliers),
       "--Mapper.abs_pose_min_num_inliers", std::to_string(options.abs_pose_min_num_inliers),
       "--Mapper.tri_min_angle", num(options.tri_min_angle_deg),

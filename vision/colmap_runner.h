@@ -60,7 +60,15 @@ struct ColmapRunnerOptions {
   double tri_min_angle_deg = 0.5;        // deg, min angle to triangulate a new point
   double filter_min_tri_angle_deg = 0.5;  // deg, points below are filtered after BA
   double min_registered_fraction = 0.5;  // of the input images, in [0, 1]; below = Error
-  int num_threads = -1;                  // threads per COLMAP step; -1 = all cores
+  int num_threads = -1;                  // threads of feature extraction and matching; -1 =
+                                         // all cores
+  // Threads of the mapper; -1 = all cores. 1 by default for determinism: COLMAP 3.8 keeps one
+  // RANSAC PRNG per thread, each seeded with the same --random_seed, so with several mapper
+  // threads which estimate draws which numbers depends on thread scheduling, and the model
+  // (even the chosen initial pair) varies from run to run. One thread: the same database gives
+  // the same model. The mapper is the cheap step on video clips (extraction and matching
+  // dominate, docs/camera-trajectory.md).
+  int mapper_num_threads = 1;
   bool quiet = false;                    // no progress on stderr
   bool Check() const;
 };

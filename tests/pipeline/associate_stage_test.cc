@@ -14,6 +14,7 @@
 #include "core/file_util.h"
 #include "datasets/synth.h"
 #include "pipeline/inertial_stage.h"
+#include "pipeline/vision_accuracy.h"
 #include "tests/test_util.h"
 
 namespace vipcap {
@@ -335,6 +336,111 @@ TEST(AssociateStageTest, MalformedJson) {
   // A missing file names the path.
   TempDir tmp;
   EXPECT_THROW(ReadAssociation(tmp.File("none.json")), Error);
+}
+
+
+// Frames where the wearer's own detection shares at least one association limb (both
+// keypoints detected): only there can limb directions say anything.
+bool HasLimb(const DetectionKeypoints& d) {
+  for (const AssociationLimb& l : AssociationLimbs()) {
+    if (d(l.from_joint, 2) > 0.0 && d(l.to_joint, 2) > 0.0) return true;
+  }
+  return false;
+}
+
+// The vision-accuracy benchmark's scene (seed 1, 2 s at 10 Hz, 640×480, 2 wearers + 2
+// bystanders, realistic), with the wearers' joints from actual SIP (RunInertialStage,
+// calibrated from the reference's first 2 s, 10 LM iterations) and the reference camera. SIP
+// puts the pelvis at the origin, 1.1 m below the true one, and hardly follows the walk:
+// without the per-detection translation fit, perspective bends the projected limbs and wearer 0
+// got bystander 1's detections in 18 of 19 frames (and with a mean tracklet cost, one bad frame
+// still tipped it to the bystander).
+TEST(AssociateStageTest, RealisticSipJointsBenchmarkScene) {
+  SynthOptions o = SceneOptions(1, 2.0, 10.0);
+  o.image_width = 640;
+  o.image_height = 480;
+  const SynthCapture synth = SynthesizeCapture(o);
+  TempDir tmp;
+  const std::string folder = tmp.File("capture");
+  WriteSynthCapture(synth, folder);
+  const Capture capture = ReadCapture(folder);
+  InertialStageOptions sip;
+  sip.calibration_source = CalibrationSource::kCaptureReference;
+  sip.sip.iterations = 10;
+  sip.sip.sop_iterations = 10;
+  std::vector<WearerJoints> from_sip;
+  for (const CapturePerson& p : capture.persons) {
+    const InertialStageOutput stage = RunInertialStage(capture, p.id, sip, true);
+    from_sip.push_back(
+        WearerJointsFromResult(stage.result, p.id, synth.num_video_frames(), "result.npz"));
+  }
+  const AssociateStageOutput out = RunAssociation(capture, from_sip, CameraOf(synth), {}, true);
+  const std::vector<std::vector<int>> truth = TruthDetections(synth);
+  const std::vector<std::vector<int>> labels = LabelSynthDetections(synth);
+  const int N = synth.num_video_frames();
+  for (int w = 0; w < 2; ++w) {
+    int visible = 0, with_limb = 0, own = 0, own_with_limb = 0, wrong = 0;
+    for (int f = 0; f < N; ++f) {
+      const int got = out.association.wearers[w].detection[f];
+      const int t = truth[w][f];
+      // The benchmark's labels agree with this truth wherever both name the wearer.
+      if (t >= 0 && labels[f][t] >= 0) {
+        EXPECT_EQ(labels[f][t], w) << "frame " << f;
+      }
+      if (got >= 0 && got != t) ++wrong;
+      if (t < 0) continue;
+      ++visible;
+      const bool limb = HasLimb(DetectionToSmplJoints(synth.detections[f].people[t].keypoints,
+                                                       synth.options.keypoint_format));
+      with_limb += limb;
+      own += got == t;
+      own_with_limb += limb && got == t;
+    }
+    SCOPED_TRACE(StrCat("wearer ", w, ": ", own, "/", visible, " own (", own_with_limb, "/",
+                        with_limb, " with a limb), ", wrong, " wrong"));
+    ASSERT_GE(visible, 15);
+    EXPECT_EQ(wrong, 0);                           // < 1 % of 20 frames
+    EXPECT_GE(own_with_limb, 0.99 * with_limb);    // every frame the cost can see
+    EXPECT_GE(own, 0.8 * visible);                 // the rest: limb-less fragments (see docs)
+  }
+}
+
+TEST(AssociateStageTest, NoDetectionsAnywhereIsAnInputError) {
+  std::vector<FrameDetections> frames(7);
+  try {
+    ThrowIfNoDetections(frames, "cap/detections");
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("cap/detections"), std::string::npos) << what;
+    EXPECT_NE(what.find("no detections in any of the 7 frames"), std::string::npos) << what;
+  }
+  frames[3].people.emplace_back();
+  EXPECT_NO_THROW(ThrowIfNoDetections(frames, "cap/detections"));
+  // Through RunAssociation: a capture whose detection files all list nobody.
+  SynthOptions o = SceneOptions(2, 1.0, 5.0);
+  o.people = 1;
+  o.bystanders = 0;
+  o.image_width = 160;
+  o.image_height = 120;
+  const SynthCapture synth = SynthesizeCapture(o);
+  TempDir tmp;
+  const std::string folder = tmp.File("capture");
+  WriteSynthCapture(synth, folder);
+  const Capture capture = ReadCapture(folder);
+  for (int f = 0; f < synth.num_video_frames(); ++f) {
+    WriteTextAtomically(capture.DetectionPath(f), "{\"version\": 1.3, \"people\": []}\n");
+  }
+  try {
+    RunAssociation(capture, StandInWearers(synth, 1), CameraOf(synth), {}, true);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("detections"), std::string::npos) << what;
+    EXPECT_NE(what.find(StrCat("any of the ", synth.num_video_frames(), " frames")),
+              std::string::npos)
+        << what;
+  }
 }
 
 }  // namespace

@@ -6,11 +6,15 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <iostream>
 
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "datasets/capture.h"
+#include "datasets/result.h"
+#include "pipeline/camera_stage.h"
 #include "tests/test_util.h"
 
 namespace vipcap {
@@ -242,14 +246,19 @@ TEST(VisionAccuracyTest, SmallEndToEndRuns) {
   const VisionAccuracyReport report = RunVisionAccuracy(o, true);
   const std::string table = FormatVisionAccuracyTable(report, o);
   std::cout << table;
-  ASSERT_EQ(report.trajectories.size(), 2u);
+  ASSERT_EQ(report.trajectories.size(), 3u);
   const TrajectoryRow& tags = report.trajectories[0];
   EXPECT_EQ(tags.method, "apriltag");
   EXPECT_EQ(tags.frames, 20);
-  EXPECT_GE(tags.valid, 15);
+  EXPECT_GE(tags.valid, 10);
   EXPECT_EQ(tags.unaligned.frames, tags.valid);
   EXPECT_TRUE(std::isfinite(tags.sim3.ate_rmse_m));
-  const TrajectoryRow& colmap = report.trajectories[1];
+  // Without the conditioning test: a superset of the frames (the test only removes frames).
+  const TrajectoryRow& unconditioned = report.trajectories[1];
+  ::vipcap::testing::ExpectContains(unconditioned.method, {"no conditioning"});
+  EXPECT_EQ(unconditioned.frames, 20);
+  EXPECT_GE(unconditioned.valid, tags.valid);
+  const TrajectoryRow& colmap = report.trajectories[2];
   EXPECT_TRUE(colmap.skipped);
   ::vipcap::testing::ExpectContains(colmap.note, {"not found", "no/such/colmap"});
   ASSERT_EQ(report.associations.size(), 4u);  // 2 wearers × (apriltag, reference) cameras
@@ -261,9 +270,9 @@ TEST(VisionAccuracyTest, SmallEndToEndRuns) {
   }
   // The JSON parses and carries the rows.
   const nlohmann::json j = nlohmann::json::parse(FormatVisionAccuracyJson(report, o));
-  EXPECT_EQ(j["trajectories"].size(), 2u);
+  EXPECT_EQ(j["trajectories"].size(), 3u);
   EXPECT_EQ(j["associations"].size(), 4u);
-  EXPECT_TRUE(j["trajectories"][1]["skipped"].get<bool>());
+  EXPECT_TRUE(j["trajectories"][2]["skipped"].get<bool>());
   // Invalid options are errors naming the field.
   VisionAccuracyOptions bad = o;
   bad.apriltag = false;
@@ -290,6 +299,31 @@ TEST(VisionAccuracyTest, DISABLED_SmallEndToEndMeetsTargets) {
     SCOPED_TRACE(r.camera + " " + r.score.person);
     EXPECT_GE(r.score.own_frames + 1, r.score.visible_frames - r.score.camera_invalid_visible);
     EXPECT_EQ(r.score.wrong_frames, 0);
+  }
+}
+
+// Diagnostic, not a check: the AprilTag trajectory of a kept capture (VIPCAP_CONDITIONING_CAPTURE
+// = a `--work` folder's capture/) for a sweep of the conditioning thresholds, unaligned against
+// the capture's reference (the data behind BoardPoseOptions' defaults). Run with
+// --gtest_also_run_disabled_tests --gtest_filter=*ConditioningSweep*.
+TEST(VisionAccuracyTest, DISABLED_ConditioningSweep) {
+  const char* folder = std::getenv("VIPCAP_CONDITIONING_CAPTURE");
+  if (folder == nullptr) GTEST_SKIP() << "VIPCAP_CONDITIONING_CAPTURE not set";
+  const Capture capture = ReadCapture(folder);
+  const Result ref = ReadResult(capture.Resolve(capture.reference));
+  for (const double max_m : {0.01, 0.02, 0.03, 0.05, 0.1, 1e9}) {
+    for (const double max_deg : {0.3, 0.5, 1.0, 1e9}) {
+      CameraStageOptions o;
+      o.board_pose.max_position_std_m = max_m;
+      o.board_pose.max_rotation_std_deg = max_deg;
+      const CameraTrajectoryFile t = RunAprilTagTrajectory(capture, o, true);
+      const UnalignedTrajectoryError e = CompareUnaligned(t, ref.cam_poses);
+      std::cout << "[sweep] max " << 100 * max_m << " cm, " << max_deg << " deg: " << e.frames
+                << "/" << t.num_frames() << " valid, ATE " << 100 * e.ate_rmse_m << " / "
+                << 100 * e.ate_max_m << " cm, rotation " << e.rotation_rmse_deg << " / "
+                << e.rotation_max_deg << " deg\n";
+      EXPECT_LE(e.frames, t.num_frames());
+    }
   }
 }
 

@@ -4,12 +4,16 @@
 #include <apriltag/tag36h11.h>
 #include <ceres/gradient_checker.h>
 
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+
 #include <cstdlib>
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
 #include <opencv2/calib3d.hpp>
 #include <iostream>
+#include <limits>
 #include <random>
 
 #include "test_util.h"
@@ -120,6 +124,13 @@ double CentreError(const Eigen::Matrix4d& a, const Eigen::Matrix4d& b) {
 }
 
 const Eigen::Vector3d kBoardCentre(0.3, 0.225, 0.0);  // centre of GridLayout(3, 4, 0.12, 0.03)
+
+// Options with the conditioning test (step 8) off, for tests of the other steps in isolation.
+BoardPoseOptions WithoutConditioning(BoardPoseOptions options = BoardPoseOptions()) {
+  options.max_position_std_m = std::numeric_limits<double>::infinity();
+  options.max_rotation_std_deg = std::numeric_limits<double>::infinity();
+  return options;
+}
 
 TEST(BoardPose, NoiseFreeRecoversThePoseExactly) {
   const Eigen::Matrix3d K = TestK();
@@ -359,20 +370,29 @@ AmbiguitySweep RunAmbiguitySweep(const BoardPoseOptions& options, uint32_t seed,
 TEST(BoardPose, PlanarAmbiguityIsInvalidNeverTheMirror) {
   // Without the test (ratio 1: the better-fitting solution is always taken) the sweep does
   // return mirror poses: the case exhibits the ambiguity.
-  BoardPoseOptions take_better;
+  // The conditioning test (step 8) is off here: this is step 6 in isolation.
+  BoardPoseOptions take_better = WithoutConditioning();
   take_better.ambiguity_rms_ratio = 1.0;
   const AmbiguitySweep before = RunAmbiguitySweep(take_better, 31, 200);
   // With the default ratio: every valid pose is the true one, never the mirror.
-  const AmbiguitySweep after = RunAmbiguitySweep(BoardPoseOptions(), 31, 200);
+  const AmbiguitySweep after = RunAmbiguitySweep(WithoutConditioning(), 31, 200);
+  // Both tests (the defaults): the valid poses that step 6 lets through poorly conditioned
+  // (up to several degrees off) are rejected by step 8.
+  const AmbiguitySweep both = RunAmbiguitySweep(BoardPoseOptions(), 31, 200);
   std::cout << "[measured] ambiguity sweep, ratio 1: " << before.valid << "/" << before.trials
-            << " valid, " << before.mirror << " mirror; default: " << after.valid << "/"
+            << " valid, " << before.mirror << " mirror; ratio test only: " << after.valid << "/"
             << after.trials << " valid, " << after.ambiguous << " ambiguous, " << after.mirror
-            << " mirror, worst valid rotation " << after.worst_valid_rotation_deg << " deg\n";
+            << " mirror, worst valid rotation " << after.worst_valid_rotation_deg
+            << " deg; both tests: " << both.valid << " valid, " << both.ambiguous
+            << " ambiguous, worst valid rotation " << both.worst_valid_rotation_deg << " deg\n";
   EXPECT_GT(before.mirror, 0);
   EXPECT_EQ(after.mirror, 0);
   EXPECT_GT(after.ambiguous, 0);
   EXPECT_GT(after.valid, 0);
   EXPECT_EQ(after.valid + after.ambiguous, after.trials);
+  EXPECT_EQ(both.mirror, 0);
+  EXPECT_LE(both.valid, after.valid);
+  EXPECT_LT(both.worst_valid_rotation_deg, 1.0);
 }
 
 TEST(BoardPose, WellConditionedPlanarBoardStaysValid) {
@@ -418,11 +438,16 @@ TEST(BoardPose, IsDeterministic) {
   for (AprilTagDetection& d : detections) {
     for (Eigen::Vector2d& c : d.corners_in_image) c += Eigen::Vector2d(noise(rng), noise(rng));
   }
-  const BoardPose a = EstimateBoardPose(detections, layout, K, Eigen::VectorXd());
-  const BoardPose b = EstimateBoardPose(detections, layout, K, Eigen::VectorXd());
+  // (2 × 3 tags of 10 cm at 1 m with 0.5 px noise: ~1 cm / 0.6° predicted, so the
+  // conditioning test is off to compare poses.)
+  const BoardPose a =
+      EstimateBoardPose(detections, layout, K, Eigen::VectorXd(), WithoutConditioning());
+  const BoardPose b =
+      EstimateBoardPose(detections, layout, K, Eigen::VectorXd(), WithoutConditioning());
   ASSERT_TRUE(a.valid) << a.reason;
   EXPECT_EQ(a.cam_from_world, b.cam_from_world);
   EXPECT_EQ(a.rms_reprojection_px, b.rms_reprojection_px);
+  EXPECT_EQ(a.covariance, b.covariance);
 }
 
 TEST(BoardPose, TooFewTagsIsInvalid) {
@@ -439,7 +464,9 @@ TEST(BoardPose, TooFewTagsIsInvalid) {
   EXPECT_EQ(pose.cam_from_world, Eigen::Matrix4d::Identity());
   ::vipcap::testing::ExpectContains(pose.reason, {"min_tags"});
   // The same tag with min_tags = 1 is enough (noise-free, P3P).
-  BoardPoseOptions one_tag;
+  // (One 80 px tag: ~5 cm predicted 1σ at the assumed 0.5 px corner noise, so the
+  // conditioning test is off.)
+  BoardPoseOptions one_tag = WithoutConditioning();
   one_tag.min_tags = 1;
   pose = EstimateBoardPose(one, layout, K, Eigen::VectorXd(), one_tag);
   EXPECT_TRUE(pose.valid) << pose.reason;
@@ -457,10 +484,11 @@ TEST(BoardPose, TooFewTagsIsInvalid) {
   // Too many corrected bits.
   std::vector<AprilTagDetection> noisy_bits = {all[0], all[1]};
   noisy_bits[1].hamming = 2;
-  BoardPoseOptions strict;
+  BoardPoseOptions strict = WithoutConditioning();
   strict.max_hamming = 1;
   EXPECT_FALSE(EstimateBoardPose(noisy_bits, layout, K, Eigen::VectorXd(), strict).valid);
-  EXPECT_TRUE(EstimateBoardPose(noisy_bits, layout, K, Eigen::VectorXd()).valid);
+  EXPECT_TRUE(
+      EstimateBoardPose(noisy_bits, layout, K, Eigen::VectorXd(), WithoutConditioning()).valid);
 }
 
 TEST(BoardPose, InconsistentTagsAreInvalid) {
@@ -504,12 +532,142 @@ TEST(BoardPose, OptionsCheck) {
   o.coplanar_tolerance = -1;
   EXPECT_FALSE(o.Check(&problem));
   o = BoardPoseOptions();
+  o.corner_sigma_px = 0;
+  EXPECT_FALSE(o.Check(&problem));
+  ::vipcap::testing::ExpectContains(problem, {"corner_sigma_px"});
+  o = BoardPoseOptions();
+  o.max_position_std_m = 0;
+  EXPECT_FALSE(o.Check(&problem));
+  ::vipcap::testing::ExpectContains(problem, {"max_position_std_m"});
+  o = BoardPoseOptions();
+  o.max_rotation_std_deg = -1;
+  EXPECT_FALSE(o.Check(&problem));
+  ::vipcap::testing::ExpectContains(problem, {"max_rotation_std_deg"});
+  EXPECT_TRUE(WithoutConditioning().Check(&problem));
+  o = BoardPoseOptions();
   o.huber_px = -1;
   EXPECT_FALSE(o.Check(&problem));
   EXPECT_THROW(EstimateBoardPose({}, {}, TestK(), Eigen::VectorXd(), o), Error);
   Eigen::VectorXd three(3);
   three.setZero();
   EXPECT_THROW(EstimateBoardPose({}, {}, TestK(), three), Error);
+}
+
+// Rotation error as a camera-frame rotation vector: R_est = Exp(ω) R_true (rad).
+Eigen::Vector3d RotationVectorError(const Eigen::Matrix4d& estimate, const Eigen::Matrix4d& truth) {
+  const Eigen::AngleAxisd d(estimate.topLeftCorner<3, 3>() *
+                            truth.topLeftCorner<3, 3>().transpose());
+  return d.angle() * d.axis();
+}
+
+Eigen::Vector3d Centre(const Eigen::Matrix4d& cam_from_world) {
+  return -cam_from_world.topLeftCorner<3, 3>().transpose() * cam_from_world.topRightCorner<3, 1>();
+}
+
+// √ of the largest eigenvalue of a 3 × 3 covariance block: the 1σ along the worst axis.
+double WorstAxisStd(const Eigen::Matrix3d& covariance) {
+  return std::sqrt(
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance).eigenvalues().maxCoeff());
+}
+
+// Ground truth → seeded Gaussian corner noise σ → solve, many times at one pose: the
+// predicted covariance (step 8) against the empirical scatter of the errors.
+TEST(BoardPose, PredictedStdMatchesEmpiricalScatter) {
+  struct Case {
+    BoardLayout layout;
+    Eigen::Vector3d target;
+    double distance, sigma_px;
+  };
+  const std::vector<Case> cases = {
+      {GridLayout(3, 4, 0.12, 0.03), kBoardCentre, 1.2, 0.5},         // flat board
+      {GridLayout(5, 7, 0.1, 0.025), Eigen::Vector3d(0.4375, 0.3125, 0), 1.0, 0.3},
+      {TwoPlaneLayout(3, 4, 0.12, 0.03), Eigen::Vector3d(0.3, 0.45, -0.2), 1.4, 0.5}};
+  const Eigen::Matrix3d K = TestK();
+  std::mt19937 rng(51);
+  for (size_t k = 0; k < cases.size(); ++k) {
+    SCOPED_TRACE(k);
+    const Case& c = cases[k];
+    const Eigen::Matrix4d truth = RandomCamFromWorld(c.target, c.distance, 30, &rng);
+    const std::vector<AprilTagDetection> clean = Project(c.layout, truth, K, Eigen::VectorXd());
+    BoardPoseOptions options;
+    options.corner_sigma_px = c.sigma_px;  // the true noise: the prediction's assumption
+    std::normal_distribution<double> noise(0.0, c.sigma_px);
+    const int trials = 300;
+    Eigen::Matrix<double, 6, 6> scatter = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 6> predicted = Eigen::Matrix<double, 6, 6>::Zero();
+    double mahalanobis = 0;
+    for (int trial = 0; trial < trials; ++trial) {
+      std::vector<AprilTagDetection> detections = clean;
+      for (AprilTagDetection& d : detections) {
+        for (Eigen::Vector2d& x : d.corners_in_image) x += Eigen::Vector2d(noise(rng), noise(rng));
+      }
+      const BoardPose pose = EstimateBoardPose(detections, c.layout, K, Eigen::VectorXd(), options);
+      ASSERT_TRUE(pose.valid) << pose.reason;  // well conditioned: passes the defaults
+      Eigen::Matrix<double, 6, 1> e;
+      e << RotationVectorError(pose.cam_from_world, truth),
+          Centre(pose.cam_from_world) - Centre(truth);
+      scatter += e * e.transpose();
+      predicted += pose.covariance;
+      mahalanobis += e.dot(pose.covariance.ldlt().solve(e));
+    }
+    scatter /= trials;
+    predicted /= trials;
+    mahalanobis /= trials;
+    const double centre_ratio = WorstAxisStd(predicted.bottomRightCorner<3, 3>()) /
+                                WorstAxisStd(scatter.bottomRightCorner<3, 3>());
+    const double rotation_ratio = WorstAxisStd(predicted.topLeftCorner<3, 3>()) /
+                                  WorstAxisStd(scatter.topLeftCorner<3, 3>());
+    std::cout << "[measured] case " << k << ": predicted centre "
+              << 1000 * WorstAxisStd(predicted.bottomRightCorner<3, 3>()) << " mm, empirical "
+              << 1000 * WorstAxisStd(scatter.bottomRightCorner<3, 3>()) << " mm; rotation "
+              << WorstAxisStd(predicted.topLeftCorner<3, 3>()) * 180 / kPi << " deg vs "
+              << WorstAxisStd(scatter.topLeftCorner<3, 3>()) * 180 / kPi
+              << " deg; mean Mahalanobis² " << mahalanobis << " (6 expected)\n";
+    EXPECT_GT(centre_ratio, 1 / 1.5);
+    EXPECT_LT(centre_ratio, 1.5);
+    EXPECT_GT(rotation_ratio, 1 / 1.5);
+    EXPECT_LT(rotation_ratio, 1.5);
+    // The whole 6 × 6 shape, not only the worst axes: E[eᵀ Σ⁻¹ e] = 6 for a right Σ.
+    EXPECT_GT(mahalanobis, 6 / 1.5 / 1.5);
+    EXPECT_LT(mahalanobis, 6 * 1.5 * 1.5);
+  }
+}
+
+TEST(BoardPose, TinyFarBoardIsPoorlyConditioned) {
+  // 2 × 3 tags of 8 cm (28 × 18 cm): at 4 m each tag is 16 px wide in the f = 800 px camera.
+  // Noise-free corners: the RMS and ambiguity tests pass, only the conditioning (at the
+  // assumed 0.5 px corner noise) says the pose is centimetres uncertain.
+  const BoardLayout layout = GridLayout(2, 3, 0.08, 0.02);
+  const Eigen::Vector3d target(0.15, 0.1, 0);
+  const Eigen::Matrix3d K = TestK();
+  std::mt19937 rng(61);
+  const Eigen::Matrix4d far = RandomCamFromWorld(target, 4.0, 20, &rng);
+  const std::vector<AprilTagDetection> detections = Project(layout, far, K, Eigen::VectorXd());
+  const BoardPose pose = EstimateBoardPose(detections, layout, K, Eigen::VectorXd());
+  EXPECT_FALSE(pose.valid);
+  EXPECT_EQ(pose.cam_from_world, Eigen::Matrix4d::Identity());
+  ::vipcap::testing::ExpectContains(pose.reason,
+                                    {"poorly conditioned", "camera centre", "max_position_std_m"});
+  EXPECT_GT(pose.position_std_m, BoardPoseOptions().max_position_std_m);
+  EXPECT_EQ(pose.noise_sigma_px, 0.5);  // the floor: noise-free residuals
+  // The same frame without the test: valid, exact (noise-free), the same std reported.
+  const BoardPose unchecked =
+      EstimateBoardPose(detections, layout, K, Eigen::VectorXd(), WithoutConditioning());
+  ASSERT_TRUE(unchecked.valid) << unchecked.reason;
+  EXPECT_LT(CentreError(unchecked.cam_from_world, far), 1e-6);
+  EXPECT_EQ(unchecked.position_std_m, pose.position_std_m);
+  // The std scales with the assumed noise (first order: linearly).
+  BoardPoseOptions half = WithoutConditioning();
+  half.corner_sigma_px = 0.25;
+  EXPECT_NEAR(EstimateBoardPose(detections, layout, K, Eigen::VectorXd(), half).position_std_m,
+              0.5 * pose.position_std_m, 1e-9);
+  // The same board at 0.6 m (107 px tags) is well conditioned at the defaults.
+  const Eigen::Matrix4d near = RandomCamFromWorld(target, 0.6, 20, &rng);
+  const BoardPose close =
+      EstimateBoardPose(Project(layout, near, K, Eigen::VectorXd()), layout, K, Eigen::VectorXd());
+  EXPECT_TRUE(close.valid) << close.reason;
+  EXPECT_LT(close.position_std_m, pose.position_std_m / 4);
+  EXPECT_GT(close.position_std_m, 0.0);
 }
 
 // ---- The reprojection functor ----

@@ -145,6 +145,7 @@ TEST(ColmapRunnerTest, PassesHeadlessCpuAndFixedIntrinsicsFlags) {
   options.colmap = fake;
   options.matcher = ColmapMatcher::kExhaustive;
   options.max_image_size = 640;
+  options.num_threads = 2;  // extraction and matching; the mapper keeps its default 1
   options.known_intrinsics = ColmapKnownIntrinsics{ColmapCameraModel::kPinhole, {500, 501, 320, 240}};
   ExpectContains(ErrorOf([&] { RunColmap(images, dir.File("work dir"), options); }),
                  {"mapper reconstructed no model", dir.File("work dir/logs/3_mapper.log")});
@@ -153,13 +154,16 @@ TEST(ColmapRunnerTest, PassesHeadlessCpuAndFixedIntrinsicsFlags) {
                            "--ImageReader.single_camera 1", "--SiftExtraction.max_image_size 640",
                            "--ImageReader.camera_model PINHOLE",
                            "--ImageReader.camera_params 500,501,320,240",
+                           "--SiftExtraction.num_threads 2",
                            // the path with a space survives as one argument (quoted in the log)
                            "'" + dir.File("work dir/database.db") + "'"});
   const std::string match = ReadFileBytes(dir.File("work dir/logs/2_exhaustive_matcher.log"));
-  ExpectContains(match, {"exhaustive_matcher", "--SiftMatching.use_gpu 0"});
+  ExpectContains(match, {"exhaustive_matcher", "--SiftMatching.use_gpu 0",
+                         "--SiftMatching.num_threads 2"});
   const std::string map = ReadFileBytes(dir.File("work dir/logs/3_mapper.log"));
+  // One mapper thread (determinism, ColmapRunnerOptions::mapper_num_threads).
   ExpectContains(map, {"--Mapper.ba_refine_focal_length 0", "--Mapper.ba_refine_extra_params 0",
-                       "--Mapper.ba_refine_principal_point 0"});
+                       "--Mapper.ba_refine_principal_point 0", "--Mapper.num_threads 1"});
 
   const ColmapKnownIntrinsics three{ColmapCameraModel::kPinhole, {500, 501, 320}};
   EXPECT_FALSE(three.Check());  // PINHOLE needs 4 parameters
@@ -167,6 +171,11 @@ TEST(ColmapRunnerTest, PassesHeadlessCpuAndFixedIntrinsicsFlags) {
   bad.known_intrinsics = three;
   EXPECT_FALSE(bad.Check());
   EXPECT_TRUE(options.Check());
+  ColmapRunnerOptions threads = options;
+  threads.mapper_num_threads = 0;
+  EXPECT_FALSE(threads.Check());
+  threads.mapper_num_threads = -1;
+  EXPECT_TRUE(threads.Check());
 }
 
 TEST(ColmapRunnerTest, IntrinsicsFromOpenCv) {
