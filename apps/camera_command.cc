@@ -24,16 +24,6 @@ struct CameraArgs {
   bool quiet = false;
 };
 
-CameraTrajectory ForEvaluation(const std::vector<Eigen::Matrix4d>& cam_from_world,
-                               const std::vector<bool>& valid) {
-  CameraTrajectory t;
-  for (const Eigen::Matrix4d& m : cam_from_world) {
-    t.world_from_camera.push_back(Eigen::Isometry3d(m).inverse());
-  }
-  t.valid = valid;
-  return t;
-}
-
 int RunCamera(const CameraArgs& a) {
   CameraStageOptions options;
   if (!ParseCameraMethod(a.method, &options.method)) {
@@ -75,8 +65,8 @@ int RunCamera(const CameraArgs& a) {
     if (static_cast<int>(ref.cam_poses.size()) == output.trajectory.num_frames()) {
       const bool sim3 = !output.trajectory.metric;
       const CameraTrajectoryMetrics m = CameraTrajectoryError(
-          ForEvaluation(output.trajectory.cam_from_world, output.trajectory.valid),
-          ForEvaluation(ref.cam_poses, {}), sim3);
+          CameraTrajectoryFromCamFromWorld(output.trajectory.cam_from_world, output.trajectory.valid),
+          CameraTrajectoryFromCamFromWorld(ref.cam_poses, {}), sim3);
       std::cout << "vs reference:";
       if (output.trajectory.metric) {
         // Metric poses are in the world frame: the unaligned error is what the fusion sees.

@@ -1063,4 +1063,14 @@ std::string EvaluationReport::FormatTable() const {
   return out.str();
 }
 
+CameraTrajectory CameraTrajectoryFromCamFromWorld(const std::vector<Eigen::Matrix4d>& cam_from_world,
+                                                  const std::vector<bool>& valid) {
+  CameraTrajectory t;
+  for (const Eigen::Matrix4d& m : cam_from_world) {
+    t.world_from_camera.push_back(Eigen::Isometry3d(m).inverse());
+  }
+  t.valid = valid;
+  return t;
+}
+
 }  // namespace vipcap

@@ -175,6 +175,10 @@ struct CameraTrajectory {
   std::vector<bool> valid;                           // N; empty = all valid
 };
 
+// A trajectory from cam_from_world matrices (3DPW's cam_poses, camera_trajectory.json).
+CameraTrajectory CameraTrajectoryFromCamFromWorld(const std::vector<Eigen::Matrix4d>& cam_from_world,
+                                                  const std::vector<bool>& valid = {});
+
 struct CameraTrajectoryMetrics {
   bool ok = false;                 // false: no usable frame (metrics NaN)
   bool degenerate_centres = false; // centres (nearly) collinear: alignment rotation from the

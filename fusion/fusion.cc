@@ -256,7 +256,6 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
     }
     int next = -1;
     for (int t = M - 1; t >= 0; --t) {
-      if (person.state_frame.empty()) break;
       if (video_of_state[t] >= 0) next = video_of_state[t];
       else if (next >= 0) video_of_state[t] = next;
     }
@@ -415,14 +414,20 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
   if (!records.empty()) ordering->AddElementToGroup(sim_block.data(), last_group);
 
   // RMS of the reprojection residuals in pixels (before the loss).
-  auto reprojection_rms = [&](bool inliers_only, std::vector<double>* per_person,
+  // Records are grouped by (person, video frame): the frame's kinematics are computed once.
+  auto reprojection_rms = [&](std::vector<double>* per_person,
                               std::vector<double>* per_person_inlier) {
     std::vector<double> sum(P, 0.0), sum_in(P, 0.0);
     std::vector<int> n(P, 0), n_in(P, 0);
+    FrameKinematics fk;
+    int fk_person = -1, fk_frame = -1;
     for (const ReprojectionRecord& r : records) {
-      FrameKinematics fk;
-      ComputeFrameKinematics(*persons[r.person].setup, out.states[r.person].pose_at(r.state_frame),
-                             out.states[r.person].trans_at(r.state_frame), false, &fk);
+      if (r.person != fk_person || r.state_frame != fk_frame) {
+        ComputeFrameKinematics(*persons[r.person].setup, out.states[r.person].pose_at(r.state_frame),
+                               out.states[r.person].trans_at(r.state_frame), false, &fk);
+        fk_person = r.person;
+        fk_frame = r.state_frame;
+      }
       Eigen::Vector2d px;
       if (!ProjectWorld(camera.camera, cam_blocks[r.video_frame].data(), sim_block.data(),
                         fk.joint_position[r.joint], &px)) {
@@ -437,7 +442,6 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
         ++n_in[r.person];
       }
     }
-    (void)inliers_only;
     per_person->assign(P, 0.0);
     if (per_person_inlier) per_person_inlier->assign(P, 0.0);
     for (int p = 0; p < P; ++p) {
@@ -446,7 +450,7 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
     }
   };
   std::vector<double> rms_initial;
-  reprojection_rms(false, &rms_initial, nullptr);
+  reprojection_rms(&rms_initial, nullptr);
   summary.setup_s = Seconds(start);
   Progress::Message("fusion", StrCat(records.size(), " 2D terms over ", P, " person(s), ",
                                      problem.NumParameterBlocks(), " parameter blocks; solving"),
@@ -500,7 +504,7 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
     summary.camera_position_change_rms_m = std::sqrt(pos2 / changed);
   }
   std::vector<double> rms_final, rms_inlier;
-  reprojection_rms(false, &rms_final, &rms_inlier);
+  reprojection_rms(&rms_final, &rms_inlier);
   for (int p = 0; p < P; ++p) {
     FusionPersonStats st;
     st.id = persons[p].id;

@@ -53,16 +53,6 @@ class CameraStageTest : public ::testing::Test {
 TempDir* CameraStageTest::tmp_ = nullptr;
 std::string* CameraStageTest::folder_ = nullptr;
 
-CameraTrajectory ToEvaluation(const std::vector<Eigen::Matrix4d>& cam_from_world,
-                              const std::vector<bool>& valid) {
-  CameraTrajectory t;
-  for (const Eigen::Matrix4d& m : cam_from_world) {
-    t.world_from_camera.push_back(Eigen::Isometry3d(m).inverse());
-  }
-  t.valid = valid;
-  return t;
-}
-
 TEST_F(CameraStageTest, AprilTagTrajectoryMatchesReference) {
   const Capture capture = ReadCapture(*folder_);
   const CameraStageOutput out = RunCameraStage(capture, CameraStageOptions(), true);
@@ -79,7 +69,7 @@ TEST_F(CameraStageTest, AprilTagTrajectoryMatchesReference) {
   // fitted to mm-level centre noise tilts by ~0.5 deg, which lands in every orientation: this
   // is an artefact of aligning a short trajectory, so only its ATE is asserted.
   const CameraTrajectoryMetrics m = CameraTrajectoryError(
-      ToEvaluation(t.cam_from_world, t.valid), ToEvaluation(ref.cam_poses, {}), false);
+      CameraTrajectoryFromCamFromWorld(t.cam_from_world, t.valid), CameraTrajectoryFromCamFromWorld(ref.cam_poses, {}), false);
   ASSERT_TRUE(m.ok);
   std::cout << "[measured] apriltag " << out.summary.BriefReport() << "; unaligned over "
             << direct.frames << " frames: ATE RMSE " << direct.ate_rmse_m << " m (max "
@@ -298,8 +288,8 @@ TEST_F(CameraStageTest, ColmapAlignedToAprilTag) {
   EXPECT_TRUE(out.trajectory.metric);
   const Result ref = ReadResult(capture.Resolve(capture.reference));
   const CameraTrajectoryMetrics m =
-      CameraTrajectoryError(ToEvaluation(out.trajectory.cam_from_world, out.trajectory.valid),
-                            ToEvaluation(ref.cam_poses, {}), false);
+      CameraTrajectoryError(CameraTrajectoryFromCamFromWorld(out.trajectory.cam_from_world, out.trajectory.valid),
+                            CameraTrajectoryFromCamFromWorld(ref.cam_poses, {}), false);
   ASSERT_TRUE(m.ok);
   const UnalignedTrajectoryError direct = CompareUnaligned(out.trajectory, ref.cam_poses);
   std::cout << "[measured] colmap " << out.summary.BriefReport() << "; unaligned ATE RMSE "
