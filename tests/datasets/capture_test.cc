@@ -239,6 +239,21 @@ TEST(CaptureMalformed, TruncatedAndInvalidJson) {
                  {"capture.json", "manifest not found"});
 }
 
+TEST(CaptureMalformed, VideoTimeOffsetEstimateOrNumber) {
+  // "estimate" is the one string accepted; it round-trips.
+  {
+    TempDir dir;
+    MakeCaptureFiles(dir.path());
+    WriteFileBytes(dir.File("capture.json"),
+                   Example(R"("video_time_offset_s": 0.25,)", R"("video_time_offset_s": "estimate",)"));
+    const Capture c = ReadCapture(dir.path());
+    EXPECT_TRUE(c.estimate_video_time_offset);
+    EXPECT_NE(FormatCaptureManifest(c).find(R"("video_time_offset_s": "estimate")"), std::string::npos);
+  }
+  ExpectContains(ManifestError(Example(R"("video_time_offset_s": 0.25,)", R"("video_time_offset_s": "soon",)")),
+                 {"capture.json", "video_time_offset_s", "estimate"});
+}
+
 TEST(CaptureMalformed, MissingKeys) {
   ExpectContains(ManifestError(Example(R"("imu": "imu/p0.csv",)", "")),
                  {"capture.json", "missing key 'persons[0].imu'"});
