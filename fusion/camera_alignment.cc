@@ -67,6 +67,25 @@ bool RootInCamera(const Correspondences& c, const Eigen::Matrix3d& cam_from_worl
 
 }  // namespace
 
+bool PelvisInCamera(const AlignmentObservation& observation, const Eigen::Matrix3d& K,
+                    const Eigen::Matrix<double, 5, 1>& dist, double min_confidence,
+                    int min_joints, const Eigen::Matrix3d& cam_from_world,
+                    Eigen::Vector3d* pelvis_in_cam, double* rms_px) {
+  const Correspondences c = Collect(observation, K, dist, min_confidence);
+  if (static_cast<int>(c.points.size()) < std::max(2, min_joints)) return false;
+  if (!RootInCamera(c, cam_from_world, pelvis_in_cam)) return false;
+  if (rms_px) {
+    const double f = 0.5 * (K(0, 0) + K(1, 1));
+    double sum = 0.0;
+    for (size_t i = 0; i < c.points.size(); ++i) {
+      const Eigen::Vector3d x = cam_from_world * c.points[i] + *pelvis_in_cam;
+      sum += (x.head<2>() / x.z() - c.normalised[i]).squaredNorm();
+    }
+    *rms_px = f * std::sqrt(sum / c.points.size());
+  }
+  return true;
+}
+
 bool CameraAlignmentOptions::Check(std::string* problem) const {
   auto fail = [&](const char* what) {
     if (problem) *problem = what;
@@ -355,6 +374,18 @@ CameraAlignment AlignCameraToBodies(const std::vector<AlignmentObservation>& obs
       prev = f;
     }
     for (int g = prev + 1; g < num_frames; ++g) off[g] = off[prev];
+    // The median is robust but piecewise flat; a moving mean over the same window makes the
+    // offsets smooth, so the start does not put acceleration spikes into the inertial terms.
+    if (half > 0) {
+      std::vector<Eigen::Vector3d> mean(num_frames);
+      for (int f = 0; f < num_frames; ++f) {
+        const int lo = std::max(0, f - half), hi = std::min(num_frames - 1, f + half);
+        Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+        for (int g = lo; g <= hi; ++g) sum += off[g];
+        mean[f] = sum / (hi - lo + 1);
+      }
+      off = std::move(mean);
+    }
   }
   out.ok = true;
   return out;

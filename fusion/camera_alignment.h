@@ -24,8 +24,9 @@
 //     X(f) = c_0^SIP(f) + Δ_p and λ = 1/s solve the linear least squares
 //         R_a Δ_p + λ R_cᵀ t_c = R_cᵀ p_cam − R_a c_0^SIP       (λ fixed at 1 when metric),
 //     with two rounds of Huber reweighting.
-//  4. Per observation, the pelvis offset X(f) − c_0^SIP(f) with λ fixed, smoothed over
-//     ±smooth_window_s and interpolated over frames without an observation: each wearer's
+//  4. Per observation, the pelvis offset X(f) − c_0^SIP(f) with λ fixed, median-filtered over
+//     ±smooth_window_s, interpolated over frames without an observation, then averaged over the
+//     same window (a smooth start: no acceleration spikes for the inertial terms): each wearer's
 //     translation start for the joint solve (the SIP drift is removed frame by frame).
 //
 // With world_from_traj known (a synthetic capture whose board lives in F^G, or a trajectory
@@ -87,6 +88,14 @@ CameraAlignment AlignCameraToBodies(const std::vector<AlignmentObservation>& obs
                                     const Eigen::Matrix<double, 5, 1>& distortion,
                                     bool estimate_rotation, bool estimate_scale,
                                     double video_rate_hz, const CameraAlignmentOptions& options);
+
+// Step 2 for one observation: the pelvis position in the camera (metric) given the camera_from_
+// world rotation, from the detection's confident joints (≥ min_joints); false when too few or
+// degenerate. rms (optional): the RMS reprojection error of those joints, in pixels.
+bool PelvisInCamera(const AlignmentObservation& observation, const Eigen::Matrix3d& camera_matrix,
+                    const Eigen::Matrix<double, 5, 1>& distortion, double min_confidence,
+                    int min_joints, const Eigen::Matrix3d& cam_from_world,
+                    Eigen::Vector3d* pelvis_in_cam, double* rms_px = nullptr);
 
 // Normalised, undistorted coordinates of a pixel (OpenCV's model inverted by fixed-point
 // iteration, 20 rounds): what K⁻¹ gives for zero distortion.

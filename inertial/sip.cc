@@ -166,6 +166,10 @@ void InitializeFromOrientations(const BodySetup& setup, const SipMeasurements& m
         if (p > 0) {
           theta += pj.parent_gain *
                    (Eigen::Map<const Eigen::Vector3d>(pose + 3 * p) - prior.joints[p].mean);
+          // The regression on the parent extrapolates when the parent is far from anything the
+          // prior saw (a forearm twist from its sensor drove an inactive wrist to ~π): never
+          // outside the joint's limits.
+          theta = theta.cwiseMax(pj.lower).cwiseMin(pj.upper);
         }
       }
       Eigen::Map<Eigen::Vector3d>(pose + 3 * j) = theta;

@@ -61,7 +61,11 @@ struct SipOptions {
   double orientation_sigma_deg = 1.5;     // orientation residual std (deg)
   double acceleration_sigma_mps2 = 0.5;   // acceleration residual std (m/s²)
   double prior_weight = 0.1;              // multiplies the prior's squared Mahalanobis distance
-  double limit_sigma_rad = 0.02;          // joint-limit violation std (rad)
+  // Joint-limit violation std (rad). A soft hinge: the limits of a prior fitted on other motions
+  // (percentiles + margin) exclude real poses of a new take, and a stiff hinge (0.02 rad) then
+  // both biases the pose and makes LM reject steps (docs/fusion.md, "Status": 0.02 → 1 rad took
+  // the fusion on CMU captures from 36 to 21 mm MPJPE).
+  double limit_sigma_rad = 1.0;
   double velocity_sigma_mps = 5.0;        // translation smoothness std (m/s), SIP only
   bool estimate_translation = true;       // SIP: root translation per frame (frame 0 held)
   // -- Solver
@@ -104,7 +108,8 @@ struct SipSummary {
 };
 
 // Closed-form start: each frame, joints in tree order; a joint that carries a sensor gets the
-// local rotation that makes its bone match the measurement, other joints the prior mean.
+// local rotation that makes its bone match the measurement, other joints the prior mean
+// (conditioned on the parent: PosePriorJoint::parent_gain, clamped to the joint's limits).
 // Translation 0. Frames whose sensors are masked copy the previous frame.
 void InitializeFromOrientations(const BodySetup& setup, const SipMeasurements& measurements,
                                 const PosePrior& prior, BodySequence* state);

@@ -151,8 +151,18 @@ TEST(AlignCameraToBodies, RecoversSimilarityAndOffsets) {
       EXPECT_LT((a.person_offset[p][f] - expected).norm(), 0.15) << "person " << p << " frame " << f;
     }
   }
-  // Person 1 is held after leaving the view.
-  EXPECT_EQ(a.person_offset[1][59], a.person_offset[1][40]);
+  // Person 1 is held after leaving the view (frame 40): beyond the smoothing window (±15 frames)
+  // the offset is constant.
+  EXPECT_LT((a.person_offset[1][59] - a.person_offset[1][56]).norm(), 1e-12);
+  // Smooth (median, then a moving mean): no frame-to-frame steps that would put acceleration
+  // spikes into the joint solve's start. 1 cm of second difference at 30 Hz is 9 m/s².
+  for (int p = 0; p < 2; ++p) {
+    for (int f = 1; f + 1 < 60; ++f) {
+      const Eigen::Vector3d d2 =
+          a.person_offset[p][f + 1] - 2.0 * a.person_offset[p][f] + a.person_offset[p][f - 1];
+      EXPECT_LT(d2.norm(), 0.01) << "person " << p << " frame " << f;
+    }
+  }
 }
 
 TEST(AlignCameraToBodies, RecoveryImprovesWithLessNoise) {
