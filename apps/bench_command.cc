@@ -179,6 +179,7 @@ void RegisterBenchCommands(CLI::App& app, CommandRegistry& registry) {
   fus->add_option("--fps", fo.video_rate_hz, "video rate (Hz)")->capture_default_str();
   fus->add_option("--seed", fo.seed, "synth seed")->capture_default_str();
   fus->add_option("--camera", fo.camera, "camera: reference, apriltag or colmap")->capture_default_str();
+  fus->add_option("--config", fo.config, "run configuration JSON (vipcap run --print-config)");
   fus->add_flag("--quiet", fo.quiet, "no progress on stderr");
   fus->callback([f, &registry] { registry.Select([f] { return RunFusionBench(*f); }); });
 }

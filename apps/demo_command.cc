@@ -43,6 +43,7 @@ void RegisterDemoCommand(CLI::App& app, CommandRegistry& registry) {
   demo->add_option("--seed", o->seed, "Random seed")->capture_default_str();
   demo->add_option("--camera", o->camera, "Camera source: apriltag, colmap or reference")
       ->capture_default_str();
+  demo->add_option("--config", o->config, "Run configuration JSON (vipcap run --print-config)");
   demo->add_flag("--quiet", o->quiet, "No progress on stderr");
   demo->callback([&registry, o] { registry.Select([=] { return RunDemoCommand(*o); }); });
 }

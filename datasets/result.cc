@@ -260,6 +260,23 @@ bool Result::Check(std::string* problem) const {
     return fail(StrCat("vipcap_residual_stats: ", residual_stats.rows(), "×", residual_stats.cols(),
                        ", expected P × R = ", p, "×", residual_names.size()));
   }
+  if (!joint_std.empty()) {
+    if (joint_std.size() != p) {
+      return fail(StrCat("vipcap_joint_std: ", joint_std.size(), " persons, expected ", p));
+    }
+    for (size_t i = 0; i < p; ++i) {
+      if (joint_std[i].rows() != n || joint_std[i].cols() != 3 * kSmplNumJoints) {
+        return fail(StrCat("vipcap_joint_std[", i, "]: ", joint_std[i].rows(), "×",
+                           joint_std[i].cols(), ", expected N × 72 = ", n, "×72"));
+      }
+      for (Eigen::Index k = 0; k < joint_std[i].size(); ++k) {
+        const double v = joint_std[i].data()[k];
+        if (v < 0.0 || std::isinf(v)) {
+          return fail(StrCat("vipcap_joint_std[", i, "]: negative or infinite std ", v));
+        }
+      }
+    }
+  }
   if (!frame_valid.empty()) {
     if (frame_valid.size() != p) {
       return fail(StrCat("vipcap_frame_valid: ", frame_valid.size(), " persons, expected ", p));
@@ -380,6 +397,7 @@ void WriteResult(const std::string& path, const Result& r) {
     npz.Set("vipcap_residual_stats", NpyArray::FromDouble(v, {p, nr}));
   }
   if (!r.frame_valid.empty()) npz.Set("vipcap_frame_valid", MaskArray(r.frame_valid, n));
+  if (!r.joint_std.empty()) npz.Set("vipcap_joint_std", Stack(r.joint_std, n, 3 * kSmplNumJoints));
   WriteNpz(path, npz);
 }
 
@@ -551,6 +569,10 @@ Result ReadResult(const std::string& path) {
     }
   }
   if (in.Has("vipcap_frame_valid")) r.frame_valid = in.Mask("vipcap_frame_valid", p, n);
+  if (in.Has("vipcap_joint_std")) {
+    r.joint_std = in.Unstack<JointPositionMatrix>("vipcap_joint_std", p, n, 3 * kSmplNumJoints,
+                                                  "(P, N, 72)");
+  }
 
   std::string problem;
   if (!r.Check(&problem)) {

@@ -70,6 +70,9 @@ struct Result {
   std::vector<std::string> residual_names;     // R statistic names ("orientation_rms_deg", …)
   Eigen::MatrixXd residual_stats;              // P × R
   std::vector<std::vector<bool>> frame_valid;  // P × N, the estimate is trustworthy at frame i
+  // P × (N × 72), like jointPositions: per joint the std of x, y, z (m, F^G) from the fusion's
+  // Gauss–Newton covariance (fusion/uncertainty.h); NaN = not known. "vipcap_joint_std".
+  std::vector<JointPositionMatrix> joint_std;
 
   int num_persons() const { return static_cast<int>(genders.size()); }
   int num_frames() const { return static_cast<int>(img_frame_ids.size()); }

@@ -4,6 +4,8 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <limits>
 #include <memory>
 
 #include <ceres/ceres.h>
@@ -14,6 +16,7 @@
 #include "fusion/camera_terms.h"
 #include "fusion/reprojection_cost.h"
 #include "inertial/body_kinematics.h"
+#include "inertial/rotation_manifold.h"
 #include "inertial/sip_terms.h"
 
 namespace vipcap {
@@ -106,6 +109,19 @@ double OrientationRmsDeg(const BodySetup& setup, const SipMeasurements& m, const
   return n ? std::sqrt(sum / n) : 0.0;
 }
 
+// FusionOptions::verbose: one line per LM iteration on stderr.
+class StderrIterationLog final : public ceres::IterationCallback {
+ public:
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    std::fprintf(stderr,
+                 "[fusion] iteration %3d  cost %.6e  decrease %+.3e  |gradient| %.3e  |step| %.3e  "
+                 "rho %.3f  radius %.2e  %s\n",
+                 s.iteration, s.cost, s.cost_change, s.gradient_max_norm, s.step_norm,
+                 s.relative_decrease, s.trust_region_radius, s.step_is_successful ? "" : "(rejected)");
+    return ceres::SOLVER_CONTINUE;
+  }
+};
+
 }  // namespace
 
 const char* CameraLinkName(CameraLink link) {
@@ -140,6 +156,8 @@ bool FusionOptions::Check(std::string* problem) const {
   if (num_threads < 1) return fail("num_threads must be >= 1");
   std::string sub;
   if (!alignment.Check(&sub)) return fail("alignment." + sub);
+  if (!video_start.Check(&sub)) return fail("video_start." + sub);
+  if (!uncertainty.Check(&sub)) return fail("uncertainty." + sub);
   return true;
 }
 
@@ -202,7 +220,22 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
 
   // ---- Stage 1: start from SIP.
   out.states.reserve(P);
-  for (const FusionPerson& p : persons) out.states.push_back(p.initial);
+  if (options.use_imu) {
+    for (const FusionPerson& p : persons) out.states.push_back(p.initial);
+  } else {
+    if (camera.link != CameraLink::kWorld) {
+      throw Error("fusion: video-only fitting needs the camera trajectory in F^G (link world)");
+    }
+    for (const FusionPerson& p : persons) {
+      const VideoStart v = VideoOnlyStart(*p.setup, p.initial.num_frames, p.state_frame, p.keypoints,
+                                          camera.cam_from_traj, camera.valid,
+                                          camera.camera.camera_matrix, camera.camera.distortion,
+                                          camera.video_rate_hz, options.video_start);
+      Progress::Message("fusion", StrCat(p.id, ": video-only start from ", v.frames_used,
+                                         " frames, 2D RMS ", v.rms_px, " px"), quiet);
+      out.states.push_back(v.state);
+    }
+  }
 
   // ---- Stage 2: camera link and translation offsets.
   std::vector<AlignmentObservation> observations;
@@ -214,7 +247,7 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
     for (int f = 0; f < num_video; ++f) {
       const int t = person.state_frame[f];
       if (t < 0 || t >= person.initial.num_frames) continue;
-      ComputeFrameKinematics(*person.setup, person.initial.pose_at(t), person.initial.trans_at(t),
+      ComputeFrameKinematics(*person.setup, out.states[p].pose_at(t), out.states[p].trans_at(t),
                              false, &fk);
       for (int j = 0; j < kAlignmentJoints; ++j) sip_joints[p][f].row(j) = fk.joint_position[j].transpose();
       if (!(person.keypoints[f].col(2).maxCoeff() > 0.0)) continue;
@@ -237,32 +270,29 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
                        summary.alignment.reason));
   }
   Progress::Message("fusion", summary.alignment.BriefReport(), quiet);
-  // Offsets per video frame → per state frame (nearest video frame in time order).
+  // Offsets per video frame → per state frame: linear in state time between the state frames
+  // that video frames map to, held before the first and after the last.
   for (int p = 0; p < P; ++p) {
     const FusionPerson& person = persons[p];
     const auto& off = summary.alignment.person_offset[p];
     if (summary.alignment.person_observations[p] == 0) continue;
     const int M = person.initial.num_frames;
-    std::vector<int> video_of_state(M, -1);
-    // Nearest video frame for each state frame: fill from the mapping, then spread.
+    std::vector<std::pair<int, int>> anchors;  // (state frame, video frame), increasing
     for (int f = 0; f < num_video; ++f) {
       const int t = person.state_frame[f];
-      if (t >= 0 && t < M) video_of_state[t] = f;
+      if (t >= 0 && t < M && (anchors.empty() || t > anchors.back().first)) anchors.push_back({t, f});
     }
-    int last = -1;
+    if (anchors.empty()) continue;
+    size_t k = 0;
     for (int t = 0; t < M; ++t) {
-      if (video_of_state[t] >= 0) last = video_of_state[t];
-      else if (last >= 0) video_of_state[t] = last;
-    }
-    int next = -1;
-    for (int t = M - 1; t >= 0; --t) {
-      if (video_of_state[t] >= 0) next = video_of_state[t];
-      else if (next >= 0) video_of_state[t] = next;
-    }
-    for (int t = 0; t < M; ++t) {
-      const int f = video_of_state[t];
-      if (f < 0) continue;
-      Eigen::Map<Eigen::Vector3d>(out.states[p].trans_at(t)) += off[f];
+      while (k + 1 < anchors.size() && anchors[k + 1].first <= t) ++k;
+      Eigen::Vector3d o = off[anchors[k].second];
+      if (t > anchors[k].first && k + 1 < anchors.size()) {
+        const double a = static_cast<double>(t - anchors[k].first) /
+                         (anchors[k + 1].first - anchors[k].first);
+        o = (1.0 - a) * off[anchors[k].second] + a * off[anchors[k + 1].second];
+      }
+      Eigen::Map<Eigen::Vector3d>(out.states[p].trans_at(t)) += o;
     }
   }
 
@@ -278,6 +308,8 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
   ceres::Problem::Options problem_options;
   problem_options.evaluation_callback = &callback;
   problem_options.loss_function_ownership = ceres::TAKE_OWNERSHIP;
+  problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  AxisAngleRightManifold rotation_manifold;  // one instance for every pose block
   ceres::Problem problem(problem_options);
 
   // Heading drift.
@@ -321,14 +353,20 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
     BodySequence* state = &out.states[p];
     const int M = person.measurements.num_frames;
     for (int t = 0; t < M; ++t) {
-      for (int j : person.setup->ActiveJoints()) problem.AddParameterBlock(state->joint_at(t, j), 3);
+      for (int j : person.setup->ActiveJoints()) {
+        problem.AddParameterBlock(state->joint_at(t, j), 3,
+                                  options.multiplicative_rotation_steps ? &rotation_manifold : nullptr);
+      }
       problem.AddParameterBlock(state->trans_at(t), 3);
     }
-    HeadingDrift* drift = options.estimate_heading_drift ? &out.heading[p] : nullptr;
-    AddOrientationTerms(*caches[p], person.measurements, options.orientation_sigma_deg * kDeg,
-                        state, &problem, drift);
-    AddAccelerationTerms(*caches[p], person.measurements, options.acceleration_sigma_mps2, true,
-                         state, &problem, drift);
+    HeadingDrift* drift =
+        options.estimate_heading_drift && options.use_imu ? &out.heading[p] : nullptr;
+    if (options.use_imu) {
+      AddOrientationTerms(*caches[p], person.measurements, options.orientation_sigma_deg * kDeg,
+                          state, &problem, drift);
+      AddAccelerationTerms(*caches[p], person.measurements, options.acceleration_sigma_mps2, true,
+                           state, &problem, drift);
+    }
     AddPosePriorTerms(*person.setup, prior, options.prior_weight, options.limit_sigma_rad, state,
                       &problem);
     AddTranslationSmoothnessTerms(person.measurements.rate_hz, options.velocity_sigma_mps, state,
@@ -465,7 +503,8 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
   solver.num_threads = options.num_threads;
   solver.max_num_iterations = options.iterations;
   solver.logging_type = ceres::SILENT;
-  solver.minimizer_progress_to_stdout = options.verbose;
+  StderrIterationLog iteration_log;
+  if (options.verbose) solver.callbacks.push_back(&iteration_log);
   ceres::Solver::Summary ceres_summary;
   const auto solve_start = std::chrono::steady_clock::now();
   ceres::Solve(solver, &problem, &ceres_summary);
@@ -479,6 +518,44 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
   summary.termination = ceres_summary.message;
   summary.num_parameters = ceres_summary.num_effective_parameters;
   summary.num_residuals = ceres_summary.num_residuals;
+
+  // Joint uncertainty at the state frames the video frames map to (the problem is alive).
+  if (options.estimate_uncertainty) {
+    std::vector<JointUncertaintyRequest> requests(P);
+    for (int p = 0; p < P; ++p) {
+      requests[p].setup = persons[p].setup;
+      requests[p].state = &out.states[p];
+      const int M = out.states[p].num_frames;
+      std::vector<char> seen(M, 0);
+      for (int t : persons[p].state_frame) {
+        if (t >= 0 && t < M && !seen[t]) {
+          seen[t] = 1;
+          requests[p].frames.push_back(t);
+        }
+      }
+      std::sort(requests[p].frames.begin(), requests[p].frames.end());
+    }
+    JointUncertaintyOptions uo = options.uncertainty;
+    uo.num_threads = options.num_threads;
+    std::vector<std::vector<FrameJointUncertainty>> unc;
+    std::string why;
+    if (ComputeJointUncertainty(&problem, requests, uo, &unc, &summary.uncertainty, &why)) {
+      out.joint_std_m.assign(P, {});
+      for (int p = 0; p < P; ++p) {
+        std::vector<const JointMatrix24*> at_state(out.states[p].num_frames, nullptr);
+        for (const FrameJointUncertainty& f : unc[p]) at_state[f.frame] = &f.joint_std_m;
+        out.joint_std_m[p].assign(num_video, JointMatrix24::Constant(std::numeric_limits<double>::quiet_NaN()));
+        for (int f = 0; f < num_video; ++f) {
+          const int t = persons[p].state_frame[f];
+          if (t >= 0 && t < out.states[p].num_frames && at_state[t]) out.joint_std_m[p][f] = *at_state[t];
+        }
+      }
+      Progress::Message("fusion", summary.uncertainty.BriefReport(), quiet);
+    } else {
+      summary.uncertainty_error = why;
+      Progress::Message("fusion", "no joint uncertainty: " + why, quiet);
+    }
+  }
 
   // Outputs.
   out.traj_from_world = SimFromBlock(sim_block.data());

@@ -25,7 +25,8 @@
 // about gravity that every heading offset could absorb.
 //
 // Stages (SolveFusion):
-//   1. start: each person's SIP state (poses and translations) and zero heading drift;
+//   1. start: each person's SIP state (poses and translations) and zero heading drift
+//      (video-only fitting: VideoOnlyStart instead);
 //   2. AlignCameraToBodies (fusion/camera_alignment.h): traj_from_world and each wearer's
 //      translation offset per frame from the detections;
 //   3. one Levenberg–Marquardt solve over everything (SPARSE_NORMAL_CHOLESKY, time-major order).
@@ -40,6 +41,8 @@
 #include "core/similarity.h"
 #include "fusion/camera_alignment.h"
 #include "fusion/camera_model.h"
+#include "fusion/uncertainty.h"
+#include "fusion/video_start.h"
 #include "inertial/body_sequence.h"
 #include "inertial/heading_drift.h"
 #include "inertial/pose_prior.h"
@@ -74,7 +77,7 @@ struct FusionOptions {
   double orientation_sigma_deg = 1.5;     // deg
   double acceleration_sigma_mps2 = 0.5;   // m/s²
   double prior_weight = 0.1;              // multiplies the prior's squared Mahalanobis distance
-  double limit_sigma_rad = 0.02;          // rad
+  double limit_sigma_rad = 1.0;           // rad (a soft hinge: see SipOptions)
   double velocity_sigma_mps = 5.0;        // translation smoothness (m/s)
   // -- Video
   double reprojection_sigma_px = 4.0;     // detection noise std (px) at confidence 1
@@ -93,7 +96,20 @@ struct FusionOptions {
   bool refine_camera = false;             // camera poses are parameters (else held)
   double camera_rotation_sigma_deg = 0.5; // prior std around the vision estimate (deg)
   double camera_position_sigma_m = 0.03;  // prior std of the centre (m; COLMAP: scaled by s)
+  // -- Video-only fitting (the baseline of docs/fusion.md): false drops the orientation and
+  // acceleration terms and starts from VideoOnlyStart (fusion/video_start.h) instead of SIP;
+  // needs the trajectory in F^G (link world). Heading drift is then meaningless (ignored).
+  bool use_imu = true;
+  VideoStartOptions video_start;          // the video-only start
+  // -- Uncertainty (fusion/uncertainty.h): Gauss–Newton (JᵀJ)⁻¹ at the solution propagated to
+  // the joint positions, at the state frames the video frames map to (~1 s per person per 30 s).
+  bool estimate_uncertainty = true;
+  JointUncertaintyOptions uncertainty;    // algorithm, rank tolerance
   // -- Solver
+  // Joint rotations step multiplicatively, θ ← Log(Exp(θ) Exp(δ)) (inertial/rotation_manifold.h).
+  // Off by default: measured mixed (CMU bench, docs/fusion.md "Status": better at 100 iterations,
+  // worse at 30 with soft joint limits).
+  bool multiplicative_rotation_steps = false;
   int iterations = 30;                    // LM iterations
   int num_threads = 2;
   bool verbose = false;                   // Ceres' per-iteration log on stderr
@@ -122,6 +138,8 @@ struct FusionSummary {
   double camera_rotation_change_rms_deg = 0.0;  // refined vs vision estimate
   double camera_position_change_rms_m = 0.0;    // (metric)
   std::vector<FusionPersonStats> persons;
+  JointUncertaintySummary uncertainty;
+  std::string uncertainty_error;                // why it is missing (empty: computed or off)
   std::string BriefReport() const;
   std::string FullReport() const;
 };
@@ -132,6 +150,11 @@ struct FusionOutput {
   std::vector<Eigen::Matrix4d> cam_from_traj;   // refined, per video frame
   Similarity3 traj_from_world;
   std::vector<Eigen::Matrix4d> cam_from_world;  // metric, per video frame (F^G to camera)
+  // Per person, per video frame: joint position std (m, F^G; rows SMPL joints, columns x y z)
+  // at the frame's state frame; NaN where the frame has no state frame. Empty when not
+  // estimated (options, or summary.uncertainty_error). Held (inactive) joints contribute no
+  // variance: a hand at the prior mean shows only its ancestors' uncertainty.
+  std::vector<std::vector<JointMatrix24>> joint_std_m;
   FusionSummary summary;
 };
 

@@ -137,7 +137,7 @@ DemoReport RunDemo(const DemoOptions& options) {
                     SynthOverwrite::kReplacePrevious, options.quiet);
 
   // 2. The pipeline.
-  RunConfig config;
+  RunConfig config = options.config.empty() ? RunConfig() : ReadRunConfig(options.config);
   ParseRunCameraSource(options.camera, &config.camera);
   // vipcap synth stores the board's corners in F^G (docs/synthesis.md): the AprilTag (and the
   // board-aligned COLMAP) trajectory is in the IMU world already. A real capture's board is
@@ -158,16 +158,31 @@ DemoReport RunDemo(const DemoOptions& options) {
   const CameraTrajectoryFile camera =
       ReadCameraTrajectory(report.work_folder + "/camera/camera_trajectory.json");
   std::vector<Result> sop, sip;
+  std::vector<InertialStageOutput> sop_outputs;
   InertialStageOptions sop_options = config.inertial;
   sop_options.calibration_source = CalibrationSource::kCaptureReference;
   sop_options.sip.mode = SipMode::kSop;
   for (const CapturePerson& p : capture.persons) {
-    sop.push_back(RunInertialStage(capture, p.id, sop_options, true).result);
+    sop_outputs.push_back(RunInertialStage(capture, p.id, sop_options, true));
+    sop.push_back(sop_outputs.back().result);
     sip.push_back(ReadResult(RunSipResultPath(report.work_folder, p.id)));
   }
+  // Video-only fitting: the fusion without its IMU terms, from VideoOnlyStart, on the same
+  // camera and association (the association itself used SIP: docs/fusion.md).
+  Progress::Message("demo", "video-only fitting (the fusion without IMU terms)", options.quiet);
+  FusionStageOptions video_options = config.fusion;
+  video_options.fusion.use_imu = false;
+  std::vector<const InertialStageOutput*> wearers;
+  for (const InertialStageOutput& o : sop_outputs) wearers.push_back(&o);
+  const Result video =
+      RunFusionStage(capture, wearers, camera,
+                     ReadAssociation(report.work_folder + "/association.json"),
+                     ReadCaptureDetections(capture), video_options, true)
+          .result;
   Progress::Message("demo", "evaluating against the reference", options.quiet);
   report.rows.push_back(EvaluateRow("SOP", CombineWithCamera(sop, camera), reference, reference_path));
   report.rows.push_back(EvaluateRow("SIP", CombineWithCamera(sip, camera), reference, reference_path));
+  report.rows.push_back(EvaluateRow("video", video, reference, reference_path));
   report.rows.push_back(EvaluateRow("fusion", ReadResult(run_report.result_path), reference, reference_path));
   report.total_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -20,12 +20,14 @@ struct DemoOptions {
   std::string camera = "apriltag";   // run's camera source (apriltag, colmap, reference)
   std::string prior = "default";     // pose prior of SIP and the fusion (file or "default")
   double video_rate_hz = 30.0;       // Hz
+  std::string config;                // run configuration JSON (vipcap run --config), "" = defaults;
+                                     // camera source, camera link and priors are the demo's own
   bool quiet = false;
   bool Check(std::string* problem = nullptr) const;
 };
 
 struct DemoRow {
-  std::string name;  // "SOP", "SIP", "fusion"
+  std::string name;  // "SOP", "SIP", "video", "fusion"
   PoseMetrics metrics;
   CameraTrajectoryMetrics camera;  // the camera the row's result carries
 };

@@ -217,6 +217,14 @@ FusionStageOutput RunFusionStage(const Capture& capture,
     }
     r.heading_drift.push_back(drift);
     r.frame_valid.push_back(in.result.frame_valid.at(0));
+    if (!out.fusion.joint_std_m.empty()) {
+      JointPositionMatrix std_m(N, 3 * kBodyJoints);
+      for (int f = 0; f < N; ++f) {
+        const JointMatrix24& j = out.fusion.joint_std_m[p][f];
+        for (int k = 0; k < kBodyJoints; ++k) std_m.block<1, 3>(f, 3 * k) = j.row(k);
+      }
+      r.joint_std.push_back(std_m);
+    }
     const FusionPersonStats& st = out.fusion.summary.persons[p];
     const double values[] = {static_cast<double>(out.fusion.summary.iterations),
                              out.fusion.summary.initial_cost,

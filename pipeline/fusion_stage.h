@@ -13,7 +13,8 @@
 //     cam_poses = the refined metric cam_from_world, campose_valid = camera valid and the frame
 //     inside the wearer's recording, poses2d = the associated detection in COCO-18, betas as
 //     given, vipcap_heading_drift per sensor and state frame, residual_stats (names in
-//     FusionStatNames()), frame_valid as SIP's.
+//     FusionStatNames()), frame_valid as SIP's, vipcap_joint_std (fusion/uncertainty.h) unless
+//     estimate_uncertainty is off or the covariance is rank deficient (report.json says why).
 #pragma once
 
 #include <string>

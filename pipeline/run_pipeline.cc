@@ -240,8 +240,14 @@ void BindConfig(Binder& b, RunConfig& c) {
     s.Field("refine_camera", o.refine_camera, "camera poses are parameters");
     s.Field("camera_rotation_sigma_deg", o.camera_rotation_sigma_deg, "camera prior std (deg)");
     s.Field("camera_position_sigma_m", o.camera_position_sigma_m, "camera centre prior std (m)");
+    s.Field("estimate_uncertainty", o.estimate_uncertainty, "per-joint position std (vipcap_joint_std)");
+    s.Field("use_imu", o.use_imu, "IMU terms (false: video-only fitting, link world)");
+    s.Field("video_start_headings", o.video_start.headings, "video-only start: heading candidates");
     s.Field("iterations", o.iterations, "LM iterations");
     s.Field("num_threads", o.num_threads, "threads");
+    s.Field("multiplicative_rotation_steps", o.multiplicative_rotation_steps,
+            "joint rotations step as Log(Exp(theta) Exp(delta))");
+    s.Field("verbose", o.verbose, "one line per LM iteration on stderr");
   });
 }
 
@@ -671,6 +677,15 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
                                {"camera_position_change_rms_m", s.camera_position_change_rms_m},
                                {"scale", f.fusion.traj_from_world.scale},
                                {"persons", persons}};
+      if (config.fusion.fusion.estimate_uncertainty) {
+        const JointUncertaintySummary& u = s.uncertainty;
+        report_json["fusion"]["uncertainty"] =
+            s.uncertainty_error.empty()
+                ? nlohmann::json{{"brief", u.BriefReport()}, {"algorithm", u.algorithm},
+                                 {"variance_factor", u.variance_factor},
+                                 {"factor_megabytes", u.factor_megabytes}, {"total_s", u.total_s}}
+                : nlohmann::json{{"error", s.uncertainty_error}};
+      }
     }
     stage_done("fusion", fusion_fp, reuse, t, brief);
   }

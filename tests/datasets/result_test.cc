@@ -57,6 +57,10 @@ Result MakeResult(uint32_t seed) {
     r.poses2d.push_back(kp);
     r.campose_valid.push_back({true, true, i == 0, true, false});
     r.frame_valid.push_back({true, false, true, true, true});
+    JointPositionMatrix joint_std(n, 72);
+    for (Eigen::Index k = 0; k < joint_std.size(); ++k) joint_std.data()[k] = 0.001 * (1 + k % 17);
+    joint_std.row(1).setConstant(std::numeric_limits<double>::quiet_NaN());  // no state there
+    r.joint_std.push_back(joint_std);
   }
   for (int f = 0; f < n; ++f) {
     Eigen::Matrix4d t = Eigen::Matrix4d::Identity();
@@ -123,6 +127,14 @@ void ExpectSameResult(const Result& a, const Result& b) {
   EXPECT_EQ(a.residual_names, b.residual_names);
   EXPECT_EQ(a.residual_stats, b.residual_stats);
   EXPECT_EQ(a.frame_valid, b.frame_valid);
+  ASSERT_EQ(a.joint_std.size(), b.joint_std.size());
+  for (size_t i = 0; i < a.joint_std.size(); ++i) {
+    ASSERT_EQ(a.joint_std[i].rows(), b.joint_std[i].rows());
+    for (Eigen::Index k = 0; k < a.joint_std[i].size(); ++k) {
+      const double x = a.joint_std[i].data()[k], y = b.joint_std[i].data()[k];
+      EXPECT_TRUE(x == y || (std::isnan(x) && std::isnan(y))) << i << " " << k;
+    }
+  }
 }
 
 TEST(Result, RoundTripIsExact) {
@@ -164,6 +176,7 @@ TEST(Result, NpzHasThe3dpwKeysShapesAndDtypes) {
   EXPECT_TRUE(std::isnan(npz.At("vipcap_heading_drift").ToDouble()[(1 * 3 + 2) * 10]));
   EXPECT_EQ(shape("vipcap_residual_stats"), "(2, 3)");
   EXPECT_EQ(shape("vipcap_frame_valid"), "(2, 5)");
+  EXPECT_EQ(shape("vipcap_joint_std"), "(2, 5, 72)");
   EXPECT_EQ(npz.At("vipcap_format").ToStrings()[0], "vipcap-result");
   // Element order: poses2d[p, f, c, j] = keypoint j's channel c (x, y, confidence).
   const std::vector<double> p2d = npz.At("poses2d").ToDouble();
@@ -281,6 +294,12 @@ TEST(ResultMalformed, WrongDtypeAndValues) {
                            NpyArray::FromStrings({"head", "", "back", "head", "back", ""}, {2, 3}));
                  }),
                  {"result.npz[vipcap_sensor_names]", "person 0", "after an empty"});
+  ExpectContains(ErrorWith([](NpzFile& npz) {
+                   std::vector<double> v = npz.At("vipcap_joint_std").ToDouble();
+                   v[7] = -0.01;
+                   npz.Set("vipcap_joint_std", NpyArray::FromDouble(v, {2, 5, 72}));
+                 }),
+                 {"result.npz[vipcap_joint_std]", "negative"});
   ExpectContains(
       ErrorWith([](NpzFile& npz) { npz.Set("vipcap_version", NpyArray::FromInt64({2}, {})); }),
       {"result.npz[vipcap_version]", "2 is not supported"});

@@ -22,8 +22,12 @@ namespace {
 namespace fs = std::filesystem;
 using testing::TempDir;
 
+// Wearers raise their arms while the bystanders walk: with the wearers on builtin:walk too, the
+// association cannot tell a wearer from a bystander doing the same walk (docs/association.md,
+// "Limits"), and this file tests the fusion, not that.
 SynthOptions SmallTwoPersonCapture(uint64_t seed) {
   SynthOptions o;
+  o.motion = "builtin:arm_raise";
   o.people = 2;
   o.bystanders = 2;
   o.noise = MakeNoiseProfile(SynthProfile::kRealistic);
@@ -105,6 +109,42 @@ TEST_F(RunPipelineTest, FusionBeatsSipAndResumes) {
   }
   std::printf("start MPJPE %.1f PA %.1f mm; fusion MPJPE %.1f PA %.1f mm\n", sip.mpjpe_mm,
               sip.pa_mpjpe_mm, fusion.mpjpe_mm, fusion.pa_mpjpe_mm);
+  // Per-joint uncertainty (vipcap_joint_std): present, finite where the state is, positive.
+  // It is the noise-propagated (Gauss–Newton) std and knows nothing of the bias the prior and the
+  // model leave: on this capture the actual error is several times larger (docs/fusion.md,
+  // "Uncertainty"), so the test asks for 0 < std ≤ error, and for the chain's ordering (a wrist,
+  // five rotations from the root, is less certain than a hip, one rotation away).
+  ASSERT_EQ(result.joint_std.size(), 2u);
+  const Result ref = ReadResult(reference);
+  const int terms = static_cast<int>(std::find(names.begin(), names.end(), "reprojection_terms") - names.begin());
+  for (int p = 0; p < 2; ++p) {
+    double err2 = 0.0, var = 0.0, wrist = 0.0, hip = 0.0;
+    int count = 0, frames = 0;
+    for (int f = 0; f < result.num_frames(); ++f) {
+      if (!result.joint_std[p].row(f).allFinite()) continue;
+      ++frames;
+      EXPECT_GT(result.joint_std[p](f, 0), 0.0) << "pelvis x, frame " << f;
+      for (int j : {4, 5, 18, 19}) {  // knees, elbows: active, seen by the camera
+        for (int c = 0; c < 3; ++c) {
+          const double e = result.joint_positions[p](f, 3 * j + c) - ref.joint_positions[p](f, 3 * j + c);
+          err2 += e * e;
+          var += std::pow(result.joint_std[p](f, 3 * j + c), 2);
+          ++count;
+        }
+      }
+      for (int c = 0; c < 3; ++c) {
+        wrist += result.joint_std[p](f, 3 * 20 + c) + result.joint_std[p](f, 3 * 21 + c);
+        hip += result.joint_std[p](f, 3 * 1 + c) + result.joint_std[p](f, 3 * 2 + c);
+      }
+    }
+    ASSERT_GT(frames, result.num_frames() / 2) << p;
+    const double rms_err = std::sqrt(err2 / count), rms_std = std::sqrt(var / count);
+    std::printf("person %d: %g 2D terms, knees/elbows RMS error %.1f mm, RMS predicted std %.1f mm\n",
+                p, result.residual_stats(p, terms), 1000 * rms_err, 1000 * rms_std);
+    EXPECT_GT(rms_std, 1e-4) << p;
+    EXPECT_LT(rms_std, rms_err) << p;
+    EXPECT_GT(wrist, hip) << p;
+  }
 
   // Re-run unchanged: every stage reused, result untouched.
   const auto before = fs::last_write_time(fused.result_path);
@@ -114,6 +154,47 @@ TEST_F(RunPipelineTest, FusionBeatsSipAndResumes) {
   EXPECT_TRUE(fs::exists(out + "/report.json"));
   EXPECT_TRUE(fs::exists(out + "/association.json"));
   EXPECT_TRUE(fs::exists(out + "/camera/camera_trajectory.json"));
+}
+
+// fusion.use_imu = false: video-only fitting from VideoOnlyStart, the baseline of the demo's
+// table. It must be a real fit (2D residuals down, poses far better than the rest-pose start)
+// and worse than the fusion with its IMU terms; it needs a trajectory in F^G.
+TEST_F(RunPipelineTest, VideoOnlyFittingIsTheBaseline) {
+  TempDir tmp;
+  const std::string reference = *folder_ + "/reference/result.npz";
+  RunConfig config;
+  config.camera = RunCameraSource::kReference;
+  RunOptions options;
+  options.out = tmp.File("work");
+  options.quiet = true;
+  const Errors fusion = Evaluate(RunPipeline(*folder_, config, options).result_path, reference);
+  config.fusion.fusion.use_imu = false;
+  config.fusion.fusion.iterations = 0;
+  const Errors start = Evaluate(RunPipeline(*folder_, config, options).result_path, reference);
+  config.fusion.fusion.iterations = 30;
+  const RunReport video_run = RunPipeline(*folder_, config, options);
+  for (const auto& s : video_run.stages) EXPECT_EQ(s.reused, s.name != "fusion") << s.name;
+  const Errors video = Evaluate(video_run.result_path, reference);
+  std::printf("video-only start %.1f / %.1f mm, fit %.1f / %.1f mm; fusion %.1f / %.1f mm\n",
+              start.mpjpe_mm, start.pa_mpjpe_mm, video.mpjpe_mm, video.pa_mpjpe_mm,
+              fusion.mpjpe_mm, fusion.pa_mpjpe_mm);
+  EXPECT_LT(video.pa_mpjpe_mm, start.pa_mpjpe_mm - 10.0);
+  EXPECT_GT(video.mpjpe_mm, fusion.mpjpe_mm);
+  const Result result = ReadResult(video_run.result_path);
+  const auto& names = result.residual_names;
+  const int initial = static_cast<int>(std::find(names.begin(), names.end(), "reprojection_rms_px_initial") - names.begin());
+  const int final_rms = static_cast<int>(std::find(names.begin(), names.end(), "reprojection_rms_px") - names.begin());
+  for (int p = 0; p < 2; ++p) {
+    EXPECT_LT(result.residual_stats(p, final_rms), 0.5 * result.residual_stats(p, initial)) << p;
+  }
+  // A metric trajectory whose link to F^G is unknown: video alone cannot tell gravity.
+  config.fusion.link = CameraLinkChoice::kRigid;
+  try {
+    RunPipeline(*folder_, config, options);
+    ADD_FAILURE() << "video-only fitting with a rigid link must fail";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("link world"), std::string::npos) << e.what();
+  }
 }
 
 // capture.json "video_time_offset_s": "estimate": `vipcap run` estimates the offset from limb
