@@ -6,7 +6,6 @@
 #include <cmath>
 #include <limits>
 #include <set>
-#include <thread>
 #include <tuple>
 #include <unordered_map>
 #include <utility>
@@ -14,6 +13,7 @@
 #include <ceres/covariance.h>
 
 #include "core/error.h"
+#include "core/parallel.h"
 #include "core/rotation.h"
 #include "inertial/body_kinematics.h"
 
@@ -24,24 +24,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double Seconds(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
-}
-
-// Runs body(i) for i in [0, n) on up to `threads` threads (contiguous chunks).
-template <typename Body>
-void ParallelFor(int n, int threads, const Body& body) {
-  threads = std::max(1, std::min(threads, n / 16));
-  if (threads <= 1) {
-    for (int i = 0; i < n; ++i) body(i);
-    return;
-  }
-  std::vector<std::thread> pool;
-  const int chunk = (n + threads - 1) / threads;
-  for (int k = 0; k < threads; ++k) {
-    pool.emplace_back([&, k] {
-      for (int i = k * chunk; i < std::min(n, (k + 1) * chunk); ++i) body(i);
-    });
-  }
-  for (std::thread& th : pool) th.join();
 }
 
 // A free parameter block of the problem.
@@ -761,7 +743,7 @@ bool ComputeJointUncertainty(ceres::Problem* problem,
     std::vector<FrameJointUncertainty>& out = (*result)[p];
     out.resize(r.frames.size());
     const int L = 3 * (r.setup->num_active() + 1);
-    ParallelFor(static_cast<int>(r.frames.size()), options.num_threads, [&](int k) {
+    ParallelFor(static_cast<int>(r.frames.size()), options.num_threads, 16, [&](int k) {
       const int t = r.frames[k];
       FrameJointUncertainty& f = out[k];
       f.frame = t;

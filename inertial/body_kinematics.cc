@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cstring>
-#include <thread>
 
 #include "core/error.h"
+#include "core/parallel.h"
 #include "core/rotation.h"
 
 namespace vipcap {
@@ -110,23 +110,10 @@ void KinematicsCache::Update(bool with_jacobians) {
   frames_.resize(N);
   pose_used_ = state_->pose;
   trans_used_ = state_->trans;
-  auto work = [&](int begin, int end) {
-    for (int t = begin; t < end; ++t) {
-      ComputeFrameKinematics(setup_, pose_used_.data() + 72 * t, trans_used_.data() + 3 * t,
-                             with_jacobians, &frames_[t]);
-    }
-  };
-  const int threads = std::min(num_threads_, std::max(1, N / 64));
-  if (threads <= 1) {
-    work(0, N);
-  } else {
-    std::vector<std::thread> pool;
-    const int chunk = (N + threads - 1) / threads;
-    for (int i = 0; i < threads; ++i) {
-      pool.emplace_back(work, i * chunk, std::min(N, (i + 1) * chunk));
-    }
-    for (std::thread& th : pool) th.join();
-  }
+  ParallelFor(N, num_threads_, 64, [&](int t) {
+    ComputeFrameKinematics(setup_, pose_used_.data() + 72 * t, trans_used_.data() + 3 * t,
+                           with_jacobians, &frames_[t]);
+  });
   valid_ = true;
   has_jacobians_ = with_jacobians;
   seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -6,9 +6,9 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
-#include <thread>
 
 #include "core/error.h"
+#include "core/parallel.h"
 #include "inertial/sip_terms.h"
 
 namespace vipcap::sip_internal {
@@ -16,23 +16,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-template <typename F>
-void ParallelFor(int n, int threads, const F& f) {
-  threads = std::max(1, std::min(threads, n / 32));
-  if (threads <= 1) {
-    for (int i = 0; i < n; ++i) f(i);
-    return;
-  }
-  std::vector<std::thread> pool;
-  const int chunk = (n + threads - 1) / threads;
-  for (int k = 0; k < threads; ++k) {
-    pool.emplace_back([&, k] {
-      for (int i = k * chunk; i < std::min(n, (k + 1) * chunk); ++i) f(i);
-    });
-  }
-  for (std::thread& th : pool) th.join();
-}
 
 // Block-banded SPD matrix: n diagonal blocks of size b, two sub-diagonal blocks per row.
 // Factorised in place into its lower Cholesky factor.
@@ -233,7 +216,7 @@ class BandedSip {
   double Linearize() {
     cache_.Update(true);
     num_residuals_ = 0;
-    ParallelFor(N_, options_.num_threads, [&](int t) { LinearizeLocal(t); });
+    ParallelFor(N_, options_.num_threads, 32, [&](int t) { LinearizeLocal(t); });
     double cost = 0.0;
     for (int t = 0; t < N_; ++t) cost += frames_[t].local_cost;
     for (int t = 0; t < N_; ++t) {
@@ -391,7 +374,7 @@ class BandedSip {
   bool SolveStep(double radius) {
     bool ok = true;
     std::vector<char> frame_ok(N_, 1);
-    ParallelFor(N_, options_.num_threads, [&](int t) {
+    ParallelFor(N_, options_.num_threads, 32, [&](int t) {
       FrameSystem& f = frames_[t];
       Eigen::MatrixXd Hd = f.H.selfadjointView<Eigen::Lower>();
       for (int i = 0; i < d_; ++i) Hd(i, i) += std::clamp(f.diag[i], 1e-6, 1e32) / radius;
@@ -447,7 +430,7 @@ class BandedSip {
     }
     if (!band_.Factorize()) return false;
     band_.Solve(&z);  // z := w
-    ParallelFor(N_, options_.num_threads, [&](int k) {
+    ParallelFor(N_, options_.num_threads, 32, [&](int k) {
       Eigen::VectorXd v = Eigen::VectorXd::Zero(m_rows_), beta;
       for (int t = k - 1; t <= k + 1; ++t) {
         if (t < 0 || t >= N_) continue;
@@ -504,7 +487,7 @@ class BandedSip {
     cache_.Update(false);
     std::vector<double> per_frame(N_, 0.0);
     static const double kZero[3] = {0.0, 0.0, 0.0};
-    ParallelFor(N_, options_.num_threads, [&](int t) {
+    ParallelFor(N_, options_.num_threads, 32, [&](int t) {
       double c = 0.0;
       for (const auto& cost : orientation_[t]) {
         std::vector<const double*> params;
