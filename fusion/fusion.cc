@@ -518,6 +518,9 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
   summary.termination = ceres_summary.message;
   summary.num_parameters = ceres_summary.num_effective_parameters;
   summary.num_residuals = ceres_summary.num_residuals;
+  summary.residual_s = ceres_summary.residual_evaluation_time_in_seconds;
+  summary.jacobian_s = ceres_summary.jacobian_evaluation_time_in_seconds;
+  summary.linear_solver_s = ceres_summary.linear_solver_time_in_seconds;
 
   // Joint uncertainty at the state frames the video frames map to (the problem is alive).
   if (options.estimate_uncertainty) {

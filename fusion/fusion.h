@@ -133,6 +133,8 @@ struct FusionSummary {
   int iterations = 0;
   double initial_cost = 0.0, final_cost = 0.0;
   double setup_s = 0.0, solve_s = 0.0;
+  // Ceres' split of solve_s (s): residuals, Jacobians (incl. the kinematics callback), linear solves.
+  double residual_s = 0.0, jacobian_s = 0.0, linear_solver_s = 0.0;
   std::string termination;
   int num_parameters = 0, num_residuals = 0;
   double camera_rotation_change_rms_deg = 0.0;  // refined vs vision estimate
