@@ -162,15 +162,11 @@ void InitializeFromOrientations(const BodySetup& setup, const SipMeasurements& m
         theta.setZero();
       } else {
         const PosePriorJoint& pj = prior.joints[j];
+        // The prior's mean, not its mean conditioned on the parent: the regression gain is
+        // ill-conditioned where the parent barely moves in the training data (CMU's right
+        // elbow twist: gains of 5), so a forearm twist from the wrist sensor drove an inactive
+        // wrist to ~π and the hand 10 cm off (docs/fusion.md, "Status").
         theta = pj.mean;
-        if (p > 0) {
-          theta += pj.parent_gain *
-                   (Eigen::Map<const Eigen::Vector3d>(pose + 3 * p) - prior.joints[p].mean);
-          // The regression on the parent extrapolates when the parent is far from anything the
-          // prior saw (a forearm twist from its sensor drove an inactive wrist to ~π): never
-          // outside the joint's limits.
-          theta = theta.cwiseMax(pj.lower).cwiseMin(pj.upper);
-        }
       }
       Eigen::Map<Eigen::Vector3d>(pose + 3 * j) = theta;
       world[j] = parent_world * ExpSO3(theta);

@@ -108,8 +108,8 @@ struct SipSummary {
 };
 
 // Closed-form start: each frame, joints in tree order; a joint that carries a sensor gets the
-// local rotation that makes its bone match the measurement, other joints the prior mean
-// (conditioned on the parent: PosePriorJoint::parent_gain, clamped to the joint's limits).
+// local rotation that makes its bone match the measurement, other joints the prior mean (not
+// conditioned on the parent: see sip.cc).
 // Translation 0. Frames whose sensors are masked copy the previous frame.
 void InitializeFromOrientations(const BodySetup& setup, const SipMeasurements& measurements,
                                 const PosePrior& prior, BodySequence* state);
