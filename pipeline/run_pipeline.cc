@@ -15,6 +15,7 @@
 #include "body/model_io.h"
 #include "datasets/overlay.h"
 #include "datasets/result.h"
+#include "pipeline/build_id.h"  // generated (pipeline/CMakeLists.txt)
 #include "vision/frame_source.h"
 
 namespace vipcap {
@@ -254,6 +255,8 @@ void BindConfig(Binder& b, RunConfig& c) {
 // ---- Fingerprints ------------------------------------------------------------------------------
 class Fingerprint {
  public:
+  // Every fingerprint starts with the build: another vipcap build recomputes every stage.
+  Fingerprint() { Add(VIPCAP_BUILD_ID); }
   void Add(const std::string& text) {
     for (unsigned char c : text) hash_ = (hash_ ^ c) * 1099511628211ULL;
     hash_ = (hash_ ^ 0xff) * 1099511628211ULL;  // separator
@@ -724,6 +727,7 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
   }
   report.total_s = Seconds(start);
   report_json["total_s"] = report.total_s;
+  report_json["vipcap_build"] = VIPCAP_BUILD_ID;
   report_json["capture"] = capture.folder;
   // A reused fusion keeps the report of the run that made it, plus this run's stage list.
   if (fs::exists(report.report_path) && !report_json.contains("fusion")) {

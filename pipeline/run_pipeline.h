@@ -11,8 +11,9 @@
 //   ├─ report.json                 per stage: summaries, residual statistics, timings
 //   └─ overlay/ (--overlay)        overlay.avi (fitted bodies over the frames), residuals.png
 //
-// Resuming: a stage's fingerprint hashes its section of the configuration, the contents of the
-// input files it reads, and the fingerprints of the stages it depends on. A re-run skips every
+// Resuming: a stage's fingerprint hashes the vipcap build (version + git commit at configure
+// time: pipeline/build_id.h.in), its section of the configuration, the contents of the input
+// files it reads, and the fingerprints of the stages it depends on. A re-run skips every
 // stage whose fingerprint matches stages.json and whose outputs exist, and recomputes from the
 // first changed one (--force recomputes everything). Outputs are written atomically.
 #pragma once
