@@ -224,7 +224,10 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
     for (const FusionPerson& p : persons) out.states.push_back(p.initial);
   } else {
     if (camera.link != CameraLink::kWorld) {
-      throw Error("fusion: video-only fitting needs the camera trajectory in F^G (link world)");
+      throw Error(StrCat("fusion: video-only fitting (use_imu = false) needs the camera trajectory "
+                         "in F^G (link world), not ", CameraLinkName(camera.link),
+                         ": video alone cannot tell gravity; set fusion.link to \"world\" if the "
+                         "trajectory is in the IMU world (vipcap synth's boards, reference cameras)"));
     }
     for (const FusionPerson& p : persons) {
       const VideoStart v = VideoOnlyStart(*p.setup, p.initial.num_frames, p.state_frame, p.keypoints,
