@@ -12,6 +12,7 @@
 #include "body/builtin_model.h"
 #include "core/error.h"
 #include "core/file_util.h"
+#include "datasets/capture.h"
 #include "datasets/evaluate_result.h"
 #include "datasets/synth.h"
 #include "tests/test_util.h"
@@ -154,6 +155,65 @@ TEST_F(RunPipelineTest, FusionBeatsSipAndResumes) {
   EXPECT_TRUE(fs::exists(out + "/report.json"));
   EXPECT_TRUE(fs::exists(out + "/association.json"));
   EXPECT_TRUE(fs::exists(out + "/camera/camera_trajectory.json"));
+}
+
+// A manifest written by hand from docs/capture-format.md alone: other ids, the data files of
+// the synthetic capture reached by relative paths ("../capture/..."), no board, no betas (the
+// built-in mean shape), sensors named as in the CSV. `vipcap run` must take it as it is.
+TEST_F(RunPipelineTest, HandWrittenManifestFollowingTheDocsRuns) {
+  const std::string folder = dir_->File("handmade");
+  fs::create_directories(folder);
+  const Capture synth = ReadCapture(*folder_);
+  const std::string sensors = R"([
+      {"name": "left_wrist", "site": "imu_left_wrist", "bone": "left_elbow"},
+      {"name": "right_wrist", "site": "imu_right_wrist", "bone": "right_elbow"},
+      {"name": "left_shin", "site": "imu_left_shin", "bone": "left_knee"},
+      {"name": "right_shin", "site": "imu_right_shin", "bone": "right_knee"},
+      {"name": "head", "site": "imu_head", "bone": "head"},
+      {"name": "back", "site": "imu_back", "bone": "pelvis", "role": "tracking"}])";
+  WriteTextAtomically(folder + "/capture.json", StrCat(R"({
+  "format": "vipcap-capture",
+  "version": 1,
+  "imu_rate_hz": 60,
+  "video_rate_hz": 30,
+  "video_time_offset_s": )", synth.video_time_offset_s, R"(,
+  "persons": [
+    {"id": "alice", "gender": "female", "imu": "../capture/imu/person0.csv", "sensors": )", sensors, R"(},
+    {"id": "bob", "gender": "male", "imu": "../capture/imu/person1.csv", "sensors": )", sensors, R"(}
+  ],
+  "video": {"frames": "../capture/video/%06d.png", "num_frames": )", synth.video->num_frames, R"(},
+  "detections": {"folder": "../capture/detections", "format": "BODY_25",
+                 "pattern": "%06d_keypoints.json"},
+  "camera": {"intrinsics": "../capture/camera.yaml"},
+  "reference": "../capture/reference/result.npz",
+  "x_operator": "written by hand"
+}
+)"));
+  TempDir tmp;
+  RunConfig config;
+  config.camera = RunCameraSource::kReference;
+  RunOptions options;
+  options.out = tmp.File("work");
+  options.quiet = true;
+  const RunReport run = RunPipeline(folder, config, options);
+  const Result result = ReadResult(run.result_path);
+  ASSERT_EQ(result.num_persons(), 2);
+  EXPECT_EQ(result.num_frames(), synth.video->num_frames);
+  EXPECT_EQ(result.genders, (std::vector<std::string>{"f", "m"}));
+  EXPECT_TRUE(fs::exists(RunSipResultPath(options.out, "alice")));
+  EXPECT_TRUE(fs::exists(RunSipResultPath(options.out, "bob")));
+  const auto& names = result.residual_names;
+  const int initial = static_cast<int>(std::find(names.begin(), names.end(), "reprojection_rms_px_initial") - names.begin());
+  const int final_rms = static_cast<int>(std::find(names.begin(), names.end(), "reprojection_rms_px") - names.begin());
+  for (int p = 0; p < 2; ++p) {
+    EXPECT_TRUE(result.poses[p].allFinite()) << p;
+    EXPECT_LT(result.residual_stats(p, final_rms), result.residual_stats(p, initial)) << p;
+  }
+  // The same data as the synthetic capture, only the mean shape: comparable accuracy (the
+  // capture's own run, with its betas, gets ~64 mm PA-MPJPE; this one ~60 mm).
+  const Errors e = Evaluate(run.result_path, *folder_ + "/reference/result.npz");
+  std::printf("hand-written manifest: MPJPE %.1f PA %.1f mm\n", e.mpjpe_mm, e.pa_mpjpe_mm);
+  EXPECT_LT(e.pa_mpjpe_mm, 90.0);
 }
 
 // fusion.use_imu = false: video-only fitting from VideoOnlyStart, the baseline of the demo's
