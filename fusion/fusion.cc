@@ -15,6 +15,7 @@
 #include "core/rotation.h"
 #include "fusion/camera_terms.h"
 #include "fusion/reprojection_cost.h"
+#include "fusion/state_frames.h"
 #include "inertial/body_kinematics.h"
 #include "inertial/rotation_manifold.h"
 #include "inertial/sip_terms.h"
@@ -279,22 +280,11 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
     const FusionPerson& person = persons[p];
     const auto& off = summary.alignment.person_offset[p];
     if (summary.alignment.person_observations[p] == 0) continue;
-    const int M = person.initial.num_frames;
-    std::vector<std::pair<int, int>> anchors;  // (state frame, video frame), increasing
-    for (int f = 0; f < num_video; ++f) {
-      const int t = person.state_frame[f];
-      if (t >= 0 && t < M && (anchors.empty() || t > anchors.back().first)) anchors.push_back({t, f});
-    }
-    if (anchors.empty()) continue;
-    size_t k = 0;
-    for (int t = 0; t < M; ++t) {
-      while (k + 1 < anchors.size() && anchors[k + 1].first <= t) ++k;
-      Eigen::Vector3d o = off[anchors[k].second];
-      if (t > anchors[k].first && k + 1 < anchors.size()) {
-        const double a = static_cast<double>(t - anchors[k].first) /
-                         (anchors[k + 1].first - anchors[k].first);
-        o = (1.0 - a) * off[anchors[k].second] + a * off[anchors[k + 1].second];
-      }
+    const std::vector<StateFrameBlend> blend =
+        BlendVideoToStateFrames(person.state_frame, {}, person.initial.num_frames);
+    for (int t = 0; t < static_cast<int>(blend.size()); ++t) {
+      const StateFrameBlend& b = blend[t];
+      const Eigen::Vector3d o = (1.0 - b.weight) * off[b.first] + b.weight * off[b.second];
       Eigen::Map<Eigen::Vector3d>(out.states[p].trans_at(t)) += o;
     }
   }

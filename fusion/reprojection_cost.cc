@@ -77,7 +77,7 @@ bool ReprojectionCost::Evaluate(double const* const* parameters, double* residua
     if (joint < 0) {
       J = dr_dc;
     } else {
-      J = dr_dc * (-Hat(Eigen::Vector3d(c - k.joint_position[joint])) * k.rotation_jacobian[joint]);
+      J = dr_dc * PointDerivativeWrtJoint(k, c, joint);
     }
   }
   if (jacobians[n] != nullptr) {

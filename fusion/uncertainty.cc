@@ -697,8 +697,7 @@ void JointPositionJacobian(const BodySetup& setup, const double* pose, const dou
     for (int a = 0; a < K; ++a) {
       const int k = active[a];
       if (k == i || !model.IsAncestorOrSelf(k, i)) continue;
-      jacobian->block<3, 3>(3 * i, 3 * a) =
-          -Hat(Eigen::Vector3d(fk.joint_position[i] - fk.joint_position[k])) * fk.rotation_jacobian[k];
+      jacobian->block<3, 3>(3 * i, 3 * a) = PointDerivativeWrtJoint(fk, fk.joint_position[i], k);
     }
     jacobian->block<3, 3>(3 * i, 3 * K).setIdentity();
   }

@@ -5,19 +5,15 @@
 #include <limits>
 
 #include "core/error.h"
+#include "fusion/state_frames.h"
 #include "inertial/body_kinematics.h"
+#include "inertial/heading_drift.h"
 
 namespace vipcap {
 
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-
-Eigen::Matrix3d RotY(double a) {
-  Eigen::Matrix3d r;
-  r << std::cos(a), 0.0, std::sin(a), 0.0, 1.0, 0.0, -std::sin(a), 0.0, std::cos(a);
-  return r;
-}
 
 double Median(std::vector<double> v) {
   auto mid = v.begin() + v.size() / 2;
@@ -79,7 +75,7 @@ VideoStart VideoOnlyStart(const BodySetup& setup, int num_state_frames,
       const double psi = 2.0 * kPi * h / options.headings;
       AlignmentObservation obs;
       obs.keypoints = keypoints[f];
-      const Eigen::Matrix3d r = RotY(psi);
+      const Eigen::Matrix3d r = RotationAboutY(psi);
       for (int j = 0; j < kAlignmentJoints; ++j) {
         obs.joints_in_world.row(j) = (r * (fk.joint_position[j] - rest_pelvis)).transpose();
       }
@@ -127,21 +123,11 @@ VideoStart VideoOnlyStart(const BodySetup& setup, int num_state_frames,
   }
 
   // To state frames: linear between the state frames of used video frames, ends held.
-  std::vector<std::pair<int, int>> anchors;  // (state frame, video frame)
-  for (int f : used) {
-    const int t = state_frame[f];
-    if (anchors.empty() || t > anchors.back().first) anchors.push_back({t, f});
-  }
-  size_t k = 0;
+  const std::vector<StateFrameBlend> blend = BlendVideoToStateFrames(state_frame, have, num_state_frames);
   for (int t = 0; t < num_state_frames; ++t) {
-    while (k + 1 < anchors.size() && anchors[k + 1].first <= t) ++k;
-    double psi = heading_s[anchors[k].second];
-    Eigen::Vector3d x = pelvis_s[anchors[k].second];
-    if (t > anchors[k].first && k + 1 < anchors.size()) {
-      const double a = static_cast<double>(t - anchors[k].first) / (anchors[k + 1].first - anchors[k].first);
-      psi = (1.0 - a) * psi + a * heading_s[anchors[k + 1].second];
-      x = (1.0 - a) * x + a * pelvis_s[anchors[k + 1].second];
-    }
+    const StateFrameBlend& b = blend[t];
+    double psi = (1.0 - b.weight) * heading_s[b.first] + b.weight * heading_s[b.second];
+    const Eigen::Vector3d x = (1.0 - b.weight) * pelvis_s[b.first] + b.weight * pelvis_s[b.second];
     psi -= 2.0 * kPi * std::round(psi / (2.0 * kPi));  // axis-angle within (−π, π]
     out.state.joint_at(t, 0)[1] = psi;
     Eigen::Map<Eigen::Vector3d>(out.state.trans_at(t)) = x - rest_pelvis;

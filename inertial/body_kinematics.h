@@ -19,6 +19,7 @@
 
 #include <ceres/evaluation_callback.h>
 
+#include "core/rotation.h"
 #include "inertial/body_sequence.h"
 
 namespace vipcap {
@@ -41,6 +42,14 @@ struct FrameKinematics {
 // Evaluates one frame. pose: 72 values; trans: 3 (nullptr = 0).
 void ComputeFrameKinematics(const BodySetup& setup, const double* pose, const double* trans,
                             bool with_jacobians, FrameKinematics* out);
+
+// ∂c_i/∂θ_k of a point c_i that moves rigidly with joint k's frame (a joint position below k,
+// or any point on a descendant bone), from a FrameKinematics with Jacobians (k active):
+// −Hat(c_i − c_k) · W_k. Joint k's own position does not depend on θ_k.
+inline Eigen::Matrix3d PointDerivativeWrtJoint(const FrameKinematics& fk, const Eigen::Vector3d& point,
+                                               int k) {
+  return -Hat(Eigen::Vector3d(point - fk.joint_position[k])) * fk.rotation_jacobian[k];
+}
 
 // FrameKinematics of every frame of a BodySequence at its current values. As Ceres' evaluation
 // callback it recomputes all frames (in parallel) whenever Ceres moves to a new point; cost

@@ -33,6 +33,25 @@ double Gain(const std::vector<Tracklet>& tracklets, const Eigen::MatrixXd& cost,
   return tracklets[t].size() * (max_cost - c);
 }
 
+// Limb directions (unit, image) of projected joints px where both ends are visible and the limb
+// is at least min_limb_length_px long; the others are zero and not visible.
+void SetLimbDirections(const Eigen::Matrix<double, kSmplNumJoints, 2>& px,
+                       const std::array<bool, kSmplNumJoints>& visible, double min_limb_length_px,
+                       WearerFrame2D* out) {
+  const auto& limbs = AssociationLimbs();
+  for (int l = 0; l < kNumAssociationLimbs; ++l) {
+    out->limb_direction[l].setZero();
+    out->limb_visible[l] = false;
+    const int a = limbs[l].from_joint, b = limbs[l].to_joint;
+    if (!visible[a] || !visible[b]) continue;
+    const Eigen::Vector2d d = (px.row(b) - px.row(a)).transpose();
+    const double len = d.norm();
+    if (!(len >= min_limb_length_px) || len <= 0.0) continue;
+    out->limb_direction[l] = d / len;
+    out->limb_visible[l] = true;
+  }
+}
+
 }  // namespace
 
 const std::array<AssociationLimb, kNumAssociationLimbs>& AssociationLimbs() {
@@ -108,17 +127,7 @@ WearerFrame2D ProjectWearerFrame(const Eigen::Matrix<double, kSmplNumJoints, 3>&
     }
     visible[j] = ok;
   }
-  const auto& limbs = AssociationLimbs();
-  for (int l = 0; l < kNumAssociationLimbs; ++l) {
-    out.limb_direction[l].setZero();
-    const int a = limbs[l].from_joint, b = limbs[l].to_joint;
-    if (!visible[a] || !visible[b]) continue;
-    const Eigen::Vector2d d = (px.row(b) - px.row(a)).transpose();
-    const double len = d.norm();
-    if (!(len >= options.min_limb_length_px) || len <= 0.0) continue;
-    out.limb_direction[l] = d / len;
-    out.limb_visible[l] = true;
-  }
+  SetLimbDirections(px, visible, options.min_limb_length_px, &out);
   out.camera_matrix = camera_matrix;
   for (int j = 0; j < kSmplNumJoints; ++j) {
     const Eigen::Vector3d joint_in_cam =
@@ -211,17 +220,7 @@ WearerFrame2D MovedPrediction(const WearerFrame2D& wearer, const Eigen::Vector3d
     px.row(j) = h.head<2>().transpose();
     visible[j] = h.head<2>().allFinite();
   }
-  const auto& limbs = AssociationLimbs();
-  for (int l = 0; l < kNumAssociationLimbs; ++l) {
-    out.limb_direction[l].setZero();
-    const int a = limbs[l].from_joint, b = limbs[l].to_joint;
-    if (!visible[a] || !visible[b]) continue;
-    const Eigen::Vector2d d = (px.row(b) - px.row(a)).transpose();
-    const double len = d.norm();
-    if (!(len >= min_limb_length_px) || len <= 0.0) continue;
-    out.limb_direction[l] = d / len;
-    out.limb_visible[l] = true;
-  }
+  SetLimbDirections(px, visible, min_limb_length_px, &out);
   out.joint_px = px;
   out.joint_visible = visible;
   return out;

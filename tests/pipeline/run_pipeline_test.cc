@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <limits>
 
 #include "body/builtin_model.h"
 #include "core/error.h"
@@ -60,6 +61,18 @@ Errors Evaluate(const std::string& result_path, const std::string& reference_pat
   return e;
 }
 
+// A person's residual statistic by name (vipcap_residual_stats); NaN (fails any comparison)
+// and a test failure when the result has no such column.
+double Stat(const Result& result, int person, const std::string& name) {
+  const auto& names = result.residual_names;
+  const auto it = std::find(names.begin(), names.end(), name);
+  if (it == names.end()) {
+    ADD_FAILURE() << "no residual statistic " << name;
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+  return result.residual_stats(person, static_cast<int>(it - names.begin()));
+}
+
 class RunPipelineTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -101,12 +114,9 @@ TEST_F(RunPipelineTest, FusionBeatsSipAndResumes) {
   EXPECT_LT(fusion.pa_mpjpe_mm, sip.pa_mpjpe_mm - 2.0);
   const Result result = ReadResult(fused.result_path);
   ASSERT_EQ(result.num_persons(), 2);
-  const auto& names = result.residual_names;
-  const int initial = static_cast<int>(std::find(names.begin(), names.end(), "reprojection_rms_px_initial") - names.begin());
-  const int final_rms = static_cast<int>(std::find(names.begin(), names.end(), "reprojection_rms_px") - names.begin());
-  ASSERT_LT(final_rms, static_cast<int>(names.size()));
   for (int p = 0; p < 2; ++p) {
-    EXPECT_LT(result.residual_stats(p, final_rms), 0.8 * result.residual_stats(p, initial)) << p;
+    EXPECT_LT(Stat(result, p, "reprojection_rms_px"),
+              0.8 * Stat(result, p, "reprojection_rms_px_initial")) << p;
   }
   std::printf("start MPJPE %.1f PA %.1f mm; fusion MPJPE %.1f PA %.1f mm\n", sip.mpjpe_mm,
               sip.pa_mpjpe_mm, fusion.mpjpe_mm, fusion.pa_mpjpe_mm);
@@ -117,7 +127,6 @@ TEST_F(RunPipelineTest, FusionBeatsSipAndResumes) {
   // five rotations from the root, is less certain than a hip, one rotation away).
   ASSERT_EQ(result.joint_std.size(), 2u);
   const Result ref = ReadResult(reference);
-  const int terms = static_cast<int>(std::find(names.begin(), names.end(), "reprojection_terms") - names.begin());
   for (int p = 0; p < 2; ++p) {
     double err2 = 0.0, var = 0.0, wrist = 0.0, hip = 0.0;
     int count = 0, frames = 0;
@@ -141,7 +150,7 @@ TEST_F(RunPipelineTest, FusionBeatsSipAndResumes) {
     ASSERT_GT(frames, result.num_frames() / 2) << p;
     const double rms_err = std::sqrt(err2 / count), rms_std = std::sqrt(var / count);
     std::printf("person %d: %g 2D terms, knees/elbows RMS error %.1f mm, RMS predicted std %.1f mm\n",
-                p, result.residual_stats(p, terms), 1000 * rms_err, 1000 * rms_std);
+                p, Stat(result, p, "reprojection_terms"), 1000 * rms_err, 1000 * rms_std);
     EXPECT_GT(rms_std, 1e-4) << p;
     EXPECT_LT(rms_std, rms_err) << p;
     EXPECT_GT(wrist, hip) << p;
@@ -202,12 +211,9 @@ TEST_F(RunPipelineTest, HandWrittenManifestFollowingTheDocsRuns) {
   EXPECT_EQ(result.genders, (std::vector<std::string>{"f", "m"}));
   EXPECT_TRUE(fs::exists(RunSipResultPath(options.out, "alice")));
   EXPECT_TRUE(fs::exists(RunSipResultPath(options.out, "bob")));
-  const auto& names = result.residual_names;
-  const int initial = static_cast<int>(std::find(names.begin(), names.end(), "reprojection_rms_px_initial") - names.begin());
-  const int final_rms = static_cast<int>(std::find(names.begin(), names.end(), "reprojection_rms_px") - names.begin());
   for (int p = 0; p < 2; ++p) {
     EXPECT_TRUE(result.poses[p].allFinite()) << p;
-    EXPECT_LT(result.residual_stats(p, final_rms), result.residual_stats(p, initial)) << p;
+    EXPECT_LT(Stat(result, p, "reprojection_rms_px"), Stat(result, p, "reprojection_rms_px_initial")) << p;
   }
   // The same data as the synthetic capture, only the mean shape: comparable accuracy (the
   // capture's own run, with its betas, gets ~64 mm PA-MPJPE; this one ~60 mm).
@@ -241,11 +247,9 @@ TEST_F(RunPipelineTest, VideoOnlyFittingIsTheBaseline) {
   EXPECT_LT(video.pa_mpjpe_mm, start.pa_mpjpe_mm - 10.0);
   EXPECT_GT(video.mpjpe_mm, fusion.mpjpe_mm);
   const Result result = ReadResult(video_run.result_path);
-  const auto& names = result.residual_names;
-  const int initial = static_cast<int>(std::find(names.begin(), names.end(), "reprojection_rms_px_initial") - names.begin());
-  const int final_rms = static_cast<int>(std::find(names.begin(), names.end(), "reprojection_rms_px") - names.begin());
   for (int p = 0; p < 2; ++p) {
-    EXPECT_LT(result.residual_stats(p, final_rms), 0.5 * result.residual_stats(p, initial)) << p;
+    EXPECT_LT(Stat(result, p, "reprojection_rms_px"),
+              0.5 * Stat(result, p, "reprojection_rms_px_initial")) << p;
   }
   // A metric trajectory whose link to F^G is unknown: video alone cannot tell gravity.
   config.fusion.link = CameraLinkChoice::kRigid;
