@@ -268,6 +268,25 @@ int AddPosePriorTerms(const BodySetup& setup, const PosePrior& prior, double wei
   return added;
 }
 
+int AddPoseAccelerationTerms(const BodySetup& setup, double rate_hz, double sigma_radps2,
+                             BodySequence* state, ceres::Problem* problem) {
+  VIPCAP_CHECK(rate_hz > 0.0 && sigma_radps2 > 0.0, "AddPoseAccelerationTerms: rate ", rate_hz,
+               ", sigma ", sigma_radps2);
+  int added = 0;
+  for (int t = 1; t + 1 < state->num_frames; ++t) {
+    for (int j : setup.ActiveJoints()) {
+      // Not the root: its axis-angle is the global orientation, which wraps at π as the person
+      // turns (the translation smoothness and the IMUs hold it).
+      if (j == 0) continue;
+      problem->AddResidualBlock(PoseAccelerationTerm::Create(rate_hz, sigma_radps2), nullptr,
+                                state->joint_at(t - 1, j), state->joint_at(t, j),
+                                state->joint_at(t + 1, j));
+      ++added;
+    }
+  }
+  return added;
+}
+
 int AddTranslationSmoothnessTerms(double rate_hz, double sigma_mps, BodySequence* state,
                                   ceres::Problem* problem) {
   int added = 0;

@@ -9,6 +9,7 @@
 
 #include "core/error.h"
 #include "core/parallel.h"
+#include "inertial/banded_lm.h"
 #include "inertial/sip_terms.h"
 
 namespace vipcap::sip_internal {
@@ -148,17 +149,16 @@ class BandedSip {
     eval_s += Since(t0);
     out.initial_cost = cost;
     out.num_residuals = num_residuals_;
-    double radius = 1e4, decrease_factor = 2.0;  // Ceres' defaults
+    LmTrustRegion region;  // Ceres' defaults
     int it = 0;
     std::string termination = "maximum number of iterations";
     std::vector<double> saved_pose, saved_trans;
     for (; it < iterations; ++it) {
       t0 = Clock::now();
-      const bool ok = SolveStep(radius);
+      const bool ok = SolveStep(region.radius);
       solve_s += Since(t0);
       if (!ok) {
-        radius /= decrease_factor;
-        decrease_factor *= 2.0;
+        region.Shrink();
         continue;
       }
       const double model_change = ModelCostChange();
@@ -171,12 +171,10 @@ class BandedSip {
       const double rho = (cost - new_cost) / std::max(model_change, 1e-300);
       if (options_.verbose) {
         std::fprintf(stderr, "[%s] iter %3d  cost %.6e -> %.6e  rho %.3f  radius %.2e\n",
-                     name.c_str(), it + 1, cost, new_cost, rho, radius);
+                     name.c_str(), it + 1, cost, new_cost, rho, region.radius);
       }
-      if (model_change > 0.0 && std::isfinite(new_cost) && rho > 1e-3) {
+      if (region.Update(model_change, rho, std::isfinite(new_cost))) {
         const double relative = (cost - new_cost) / cost;
-        radius = std::min(1e16, radius / std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * rho - 1.0, 3)));
-        decrease_factor = 2.0;
         t0 = Clock::now();
         cost = Linearize();
         eval_s += Since(t0);
@@ -188,8 +186,6 @@ class BandedSip {
       } else {
         state_->pose = saved_pose;
         state_->trans = saved_trans;
-        radius /= decrease_factor;
-        decrease_factor *= 2.0;
       }
     }
     // The cache must describe the returned state (Linearize() did after an accepted step).

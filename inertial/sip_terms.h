@@ -160,6 +160,24 @@ struct TranslationSmoothnessTerm {
   }
 };
 
+// Angular-acceleration prior of one joint over frames t−1, t, t+1 (3 rows):
+//   r = (θ_{t−1} − 2 θ_t + θ_{t+1}) · rate² / σ_α,
+// the axis-angle second difference as the joint's angular acceleration (rad/s²): exact for a
+// fixed axis, first-order otherwise (frame-to-frame steps are small at IMU rates).
+struct PoseAccelerationTerm {
+  PoseAccelerationTerm(double rate_hz, double sigma_radps2) : scale(rate_hz * rate_hz / sigma_radps2) {}
+  double scale;
+  template <typename T>
+  bool operator()(const T* a, const T* b, const T* c, T* residual) const {
+    for (int i = 0; i < 3; ++i) residual[i] = scale * (a[i] - T(2.0) * b[i] + c[i]);
+    return true;
+  }
+  static ceres::CostFunction* Create(double rate_hz, double sigma_radps2) {
+    return new ceres::AutoDiffCostFunction<PoseAccelerationTerm, 3, 3, 3, 3>(
+        new PoseAccelerationTerm(rate_hz, sigma_radps2));
+  }
+};
+
 // ---- Autodiff twins of the hand-derived costs (tests, benchmarks) --------------------------
 
 // Orientation over the whole 72-vector pose of one frame (one parameter block of 72).

@@ -273,6 +273,26 @@ TEST(TranslationSmoothnessTerm, HandComputedValue) {
   EXPECT_NEAR(r[1], -0.01 * 60.0 / 2.0, 1e-12);
 }
 
+// A joint turning about a fixed axis with angle 0.1 + 0.2 t + 0.5 α t²/2 at 60 Hz: the second
+// difference is α Δt², so the residual is α / σ along the axis; a constant rate gives 0.
+TEST(PoseAccelerationTerm, HandComputedValue) {
+  std::unique_ptr<ceres::CostFunction> cost(PoseAccelerationTerm::Create(60.0, 50.0));
+  const Eigen::Vector3d axis = Eigen::Vector3d(1, 2, 2) / 3.0;
+  const double dt = 1.0 / 60.0, alpha = 30.0;  // rad/s²
+  Eigen::Vector3d th[3];
+  for (int k = 0; k < 3; ++k) {
+    const double t = k * dt;
+    th[k] = (0.1 + 0.2 * t + 0.5 * alpha * t * t) * axis;
+  }
+  const double* params[] = {th[0].data(), th[1].data(), th[2].data()};
+  Eigen::Vector3d r;
+  ASSERT_TRUE(cost->Evaluate(params, r.data(), nullptr));
+  EXPECT_LT((r - alpha / 50.0 * axis).norm(), 1e-9);
+  for (int k = 0; k < 3; ++k) th[k] = (0.1 + 0.2 * k * dt) * axis;
+  ASSERT_TRUE(cost->Evaluate(params, r.data(), nullptr));
+  EXPECT_LT(r.norm(), 1e-12);
+}
+
 TEST(SoSo3Jacobians, MatchFiniteDifferences) {
   std::mt19937 rng(13);
   for (double angle : {1e-5, 0.3, 2.0, 3.0}) {
