@@ -20,7 +20,7 @@ namespace {
 struct CameraArgs {
   std::string capture, out, method = "apriltag", work, colmap = "colmap";
   int min_tags = 2;
-  double decimate = 2.0;
+  double decimate = 0.0;  // AprilTagDetectorOptions: 0 = auto
   bool quiet = false;
 };
 
@@ -103,9 +103,9 @@ void RegisterCameraCommand(CLI::App& app, CommandRegistry& registry) {
   cmd->add_option("--min-tags", a->min_tags, "Tags a frame needs for a pose")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000));
-  cmd->add_option("--decimate", a->decimate, "AprilTag quad decimation (1 = full resolution)")
+  cmd->add_option("--decimate", a->decimate, "AprilTag quad decimation (1 = full resolution, 0 = auto: 1 below 480 px, else 2)")
       ->capture_default_str()
-      ->check(CLI::Range(1.0, 8.0));
+      ->check(CLI::Range(0.0, 8.0));
   cmd->add_flag("--quiet", a->quiet, "No progress on stderr");
   cmd->callback([&registry, a] { registry.Select([=] { return RunCamera(*a); }); });
 }

@@ -27,8 +27,8 @@ bool AprilTagDetectorOptions::Check(std::string* problem) const {
   if (std::find(known.begin(), known.end(), family) == known.end()) {
     return fail(StrCat("unknown family '", family, "'"));
   }
-  if (!(std::isfinite(decimate) && decimate >= 1.0)) {
-    return fail(StrCat("decimate ", decimate, " < 1"));
+  if (!(std::isfinite(decimate) && (decimate >= 1.0 || decimate == 0.0))) {
+    return fail(StrCat("decimate ", decimate, ": must be ≥ 1, or 0 for auto"));
   }
   if (!(std::isfinite(sigma) && sigma >= 0.0)) return fail(StrCat("sigma ", sigma, " < 0"));
   if (!(std::isfinite(decode_sharpening) && decode_sharpening >= 0.0)) {
@@ -51,6 +51,11 @@ struct AprilTagDetector::Impl {
   }
 };
 
+double AprilTagDetectorOptions::DecimateFor(int width, int height) const {
+  if (decimate >= 1.0) return decimate;
+  return std::min(width, height) > 0 && std::min(width, height) < 480 ? 1.0 : 2.0;
+}
+
 AprilTagDetector::AprilTagDetector(const AprilTagDetectorOptions& options)
     : impl_(std::make_unique<Impl>()) {
   std::string problem;
@@ -60,7 +65,7 @@ AprilTagDetector::AprilTagDetector(const AprilTagDetectorOptions& options)
   impl_->detector = apriltag_detector_create();
   VIPCAP_CHECK(impl_->detector != nullptr, "libapriltag could not create a detector");
   apriltag_detector_add_family_bits(impl_->detector, impl_->family.get(), options.max_hamming);
-  impl_->detector->quad_decimate = static_cast<float>(options.decimate);
+  impl_->detector->quad_decimate = static_cast<float>(options.DecimateFor(0, 0));
   impl_->detector->quad_sigma = static_cast<float>(options.sigma);
   impl_->detector->refine_edges = options.refine;
   impl_->detector->decode_sharpening = options.decode_sharpening;
@@ -82,6 +87,7 @@ std::vector<AprilTagDetection> AprilTagDetector::Detect(const cv::Mat& gray) {
   // libapriltag only reads the buffer; image_u8_t has no const variant.
   image_u8_t image = {gray.cols, gray.rows, static_cast<int32_t>(gray.step[0]),
                       const_cast<uint8_t*>(gray.ptr<uint8_t>(0))};
+  impl_->detector->quad_decimate = static_cast<float>(impl_->options.DecimateFor(gray.cols, gray.rows));
   zarray_t* raw = apriltag_detector_detect(impl_->detector, &image);
   VIPCAP_CHECK(raw != nullptr, "libapriltag detection failed");
   std::vector<AprilTagDetection> out;

@@ -9,7 +9,8 @@
 // pixel convention to know"); on synthetic tags with exactly known edges, at decimate 1 without
 // edge refinement, the shifted corners are exact to < 0.01 px
 // (tests/vision/apriltag_detector_test.cc). Edge refinement (default on) itself moves corners by
-// up to ~0.16 px on such edges; decimate 2 without refinement quantises them to ±0.5 px.
+// up to ~0.21 px on such perfectly sharp edges; decimate 2 without refinement quantises them
+// to ±0.5 px.
 //
 // Corner order is libapriltag's (datasets/board.h explains it): corners[i] is the homography
 // image of the ideal tag corner i = (−1, +1), (+1, +1), (+1, −1), (−1, −1), i.e. for an upright
@@ -31,7 +32,9 @@ namespace vipcap {
 
 struct AprilTagDetectorOptions {
   std::string family = "tag36h11";  // libapriltag family (KnownAprilTagFamilies(), vision/apriltag_family.h)
-  double decimate = 2.0;            // quad_decimate: quads found at 1/decimate resolution, ≥ 1
+  // quad_decimate: quads found at 1/decimate resolution, ≥ 1; 0 = auto: 1 when the image's
+  // shorter side is < 480 px (320×240: decimating loses small tags or their planar pose), else 2.
+  double decimate = 0.0;
   double sigma = 0.0;               // quad_sigma: Gaussian blur before segmentation (px), ≥ 0
   bool refine = true;               // refine_edges: snap quad edges to strong gradients
   double decode_sharpening = 0.25;  // sharpening of the decoded payload image, ≥ 0
@@ -39,6 +42,8 @@ struct AprilTagDetectorOptions {
   int threads = 1;                  // libapriltag worker threads, ≥ 1
   // On failure returns false and says which field.
   bool Check(std::string* problem = nullptr) const;
+  // The quad_decimate used for an image of that size.
+  double DecimateFor(int width, int height) const;
 };
 
 struct AprilTagDetection {

@@ -184,12 +184,30 @@ TEST(AprilTagDetector, CornersAreInOpenCvPixelConvention) {
       EXPECT_LT((detections[0].center_in_image - Eigen::Vector2d(0.5 * (a + b), 0.5 * (a + b)))
                     .lpNorm<Eigen::Infinity>(),
                 0.05);
+      // Defaults on this small image: decimate 1 (auto) with edge refinement, which moves
+      // corners on perfectly sharp edges by up to ~0.21 px.
+      EXPECT_EQ(default_detector.options().DecimateFor(gray.cols, gray.rows), 1.0);
       detections = default_detector.Detect(gray);
       ASSERT_EQ(detections.size(), 1u);
       EXPECT_EQ(detections[0].id, 7);
-      ExpectCornersNear(detections[0], a, b, 0.2);
+      ExpectCornersNear(detections[0], a, b, 0.25);
     }
   }
+}
+
+TEST(AprilTagDetectorOptions, AutoDecimateFollowsTheImageSize) {
+  AprilTagDetectorOptions o;
+  EXPECT_EQ(o.decimate, 0.0);
+  EXPECT_TRUE(o.Check());
+  EXPECT_EQ(o.DecimateFor(320, 240), 1.0);
+  EXPECT_EQ(o.DecimateFor(640, 480), 2.0);
+  EXPECT_EQ(o.DecimateFor(1920, 1080), 2.0);
+  o.decimate = 3.0;
+  EXPECT_EQ(o.DecimateFor(320, 240), 3.0);
+  o.decimate = 0.5;
+  std::string why;
+  EXPECT_FALSE(o.Check(&why));
+  EXPECT_NE(why.find("0 for auto"), std::string::npos) << why;
 }
 
 TEST(AprilTagDetector, EmptyAndBlankImagesGiveNoDetections) {
