@@ -146,13 +146,11 @@ AssociateStageOutput AssociateDetections(const std::vector<FrameDetections>& fra
   AssociateStageOutput out;
   AssociateStageSummary& summary = out.summary;
   summary.num_frames = N;
-  // Detections in SMPL order; frames without a valid camera emptied.
+  // Detections in SMPL order. Frames without a valid camera keep theirs: the tracker links
+  // through them (it works in the image alone), and they are no evidence for the costs.
   DetectionSequence detections(N);
   for (int f = 0; f < N; ++f) {
-    if (!camera.valid[f]) {
-      ++summary.num_invalid_camera_frames;
-      continue;
-    }
+    if (!camera.valid[f]) ++summary.num_invalid_camera_frames;
     for (const PersonKeypoints& p : frames[f].people) {
       detections[f].push_back(
           DetectionToSmplJoints(p.keypoints, format, options.coco_pelvis_from_hips));
@@ -175,10 +173,21 @@ AssociateStageOutput AssociateDetections(const std::vector<FrameDetections>& fra
   std::vector<std::vector<WearerFrame2D>> predicted(W, std::vector<WearerFrame2D>(N));
   summary.wearer_in_view_frames.assign(W, 0);
   for (int w = 0; w < W; ++w) {
+    std::vector<Eigen::Vector3d> trajectory;
+    if (options.trajectory == WearerTrajectory::kFootContact) {
+      trajectory = FootContactTrajectory(wearers[w].joints_in_world, wearers[w].valid);
+    }
     for (int f = 0; f < N; ++f) {
-      if (!camera.valid[f] || !wearers[w].valid[f]) continue;
+      if (!camera.valid[f] || !wearers[w].valid[f]) {
+        predicted[w][f].known = false;
+        continue;
+      }
       predicted[w][f] = ProjectWearerFrame(wearers[w].joints_in_world[f], camera.camera_matrix,
                                            camera.cam_from_world[f], projection);
+      if (!trajectory.empty() && trajectory[f].allFinite()) {
+        predicted[w][f].trajectory_shift_in_world =
+            trajectory[f] - wearers[w].joints_in_world[f].row(kPelvis).transpose();
+      }
       summary.wearer_in_view_frames[w] += predicted[w][f].InView();
     }
   }
@@ -229,7 +238,9 @@ AssociateStageOutput RunAssociation(const Capture& capture,
                     StrCat("read ", frames.size(), " detection frames (", num_missing,
                            " files missing)"),
                     quiet);
-  return AssociateDetections(frames, capture.detections->format, wearers, camera, options, quiet);
+  AssociateStageOptions o = options;
+  if (capture.video_rate_hz > 0.0) o.association.frame_rate_hz = capture.video_rate_hz;
+  return AssociateDetections(frames, capture.detections->format, wearers, camera, o, quiet);
 }
 
 // ---- association.json ------------------------------------------------------------------------

@@ -8,7 +8,8 @@
 //       associated there)
 //     → BuildTracklets (vision/tracklets.h)
 //     → per wearer and frame: ProjectWearerFrame of the wearer's IMU-only (SIP) joints with
-//       cam_from_world and K (frames where the wearer's joints are invalid predict nothing)
+//       cam_from_world and K (frames where the wearer's joints are invalid predict nothing),
+//       and the shift to the wearer's foot-contact trajectory (position consistency)
 //     → AssociateTracklets (vision/association.h)
 //     → per wearer per frame the detection index (−1 = none) and its SMPL-order keypoints.
 #pragma once
@@ -57,11 +58,21 @@ struct AssociationCamera {
 // The camera of a camera_trajectory.json as the association sees it.
 AssociationCamera AssociationCameraFromTrajectory(const CameraTrajectoryFile& trajectory);
 
+// The wearer trajectory the association's position consistency compares the fitted offsets
+// against (docs/association.md, "Position consistency").
+enum class WearerTrajectory {
+  kJoints,       // the joints' own translation (SIP's: barely follows a walk)
+  kFootContact,  // FootContactTrajectory of the joints (stance foot fixed): ~10 % of a walk
+};
+
 struct AssociateStageOptions {
   TrackletOptions tracklets;      // linking of detections into tracklets
-  AssociationOptions association; // costs, thresholds, assignment
+  AssociationOptions association; // costs, thresholds, assignment. RunAssociation sets its
+                                  // frame_rate_hz from the capture; AssociateDetections uses
+                                  // it as given (the detections carry no times)
   ProjectionOptions projection;   // image bounds are taken from the camera when it has them
   bool coco_pelvis_from_hips = true;  // COCO-18: pelvis = midpoint of the hips (conf = min of both)
+  WearerTrajectory trajectory = WearerTrajectory::kFootContact;  // for position consistency
   bool Check(std::string* problem = nullptr) const;
 };
 

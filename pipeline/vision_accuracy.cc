@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/file_util.h"
 #include "core/progress.h"
 #include "core/similarity.h"
 #include "datasets/capture.h"
@@ -267,6 +268,7 @@ VisionAccuracyReport RunVisionAccuracy(const VisionAccuracyOptions& options, boo
                                   StrCat("vipcap_vision_accuracy_", ::getpid())
                             : fs::path(options.work_folder);
   fs::create_directories(work);
+  const bool keep = !options.work_folder.empty();  // also keep SIP results, labels, associations
   VisionAccuracyReport report;
   constexpr const char* kStage = "vision-accuracy";
 
@@ -309,9 +311,7 @@ VisionAccuracyReport RunVisionAccuracy(const VisionAccuracyOptions& options, boo
       apriltag_row("apriltag, no conditioning test", o, &unconditioned);
     }
 
-    if (options.association && !camera_ok) {
-      report.detections_note = "association not run: the AprilTag stage gave no camera";
-    } else if (options.association) {
+    if (options.association) {
       // (c) SIP per wearer, then the association with two cameras.
       std::vector<WearerJoints> wearers;
       for (const CapturePerson& p : capture.persons) {
@@ -321,6 +321,7 @@ VisionAccuracyReport RunVisionAccuracy(const VisionAccuracyOptions& options, boo
         sip.sip.iterations = options.sip_iterations;
         sip.sip.sop_iterations = options.sip_iterations;
         const InertialStageOutput stage = RunInertialStage(capture, p.id, sip, true);
+        if (keep) WriteResult((work / StrCat("sip_", p.id, ".npz")).string(), stage.result);
         wearers.push_back(WearerJointsFromResult(stage.result, p.id, synth.num_video_frames(),
                                                  "SIP result of " + p.id));
       }
@@ -329,10 +330,22 @@ VisionAccuracyReport RunVisionAccuracy(const VisionAccuracyOptions& options, boo
       for (const auto& frame : labels) {
         for (int l : frame) (l >= 0 ? labelled : unlabelled)++;
       }
+      if (keep) {
+        // labels[f][d] for diagnostics (association.json's detection indices are the same d).
+        WriteTextAtomically((work / "labels.json").string(),
+                            nlohmann::json({{"labels", labels}}).dump() + "\n");
+        if (camera_ok) {
+          WriteCameraTrajectory((work / "camera_apriltag.json").string(), camera.trajectory);
+        }
+      }
       report.detections_note = StrCat(labelled, " detections labelled, ", unlabelled,
                                       " unlabelled (no body within 25 px median or two bodies "
                                       "alike)");
+      if (!camera_ok) {
+        report.detections_note += "; AprilTag gave no camera: reference-camera rows only";
+      }
       for (const bool use_reference : {false, true}) {
+        if (!use_reference && !camera_ok) continue;
         AssociationCamera cam;
         cam.camera_matrix = synth.intrinsics.camera_matrix;
         cam.image_width = synth.intrinsics.image_width;
@@ -345,6 +358,11 @@ VisionAccuracyReport RunVisionAccuracy(const VisionAccuracyOptions& options, boo
           cam.valid = camera.trajectory.valid;
         }
         const AssociateStageOutput out = RunAssociation(capture, wearers, cam, {}, true);
+        if (keep) {
+          WriteAssociation((work / StrCat("association_", use_reference ? "reference" : "apriltag",
+                                          ".json")).string(),
+                           out.association, &out.summary);
+        }
         for (const AssociationScore& s : ScoreAssociation(out.association, labels, cam.valid)) {
           AssociationRow r;
           r.camera = use_reference ? "reference" : "apriltag";

@@ -9,7 +9,7 @@
 //       centres (Umeyama). Targets 2 cm / 0.5°.
 //   (a') The same with BoardPoseOptions' conditioning test off (apriltag_without_conditioning).
 //       A stage that finds no valid frame at all gives a row with NaN metrics and the error as
-//       its note (and no association rows), not an exception.
+//       its note, not an exception; the association then has only its reference-camera rows.
 //   (b) COLMAP metric from the board: RunCameraStage (colmap) on a short capture of its own
 //       (colmap_seconds; COLMAP is slow), same metrics. Targets 5 cm / 1°. Skipped with a
 //       note when disabled or the colmap executable is absent.
@@ -105,7 +105,10 @@ struct VisionAccuracyOptions {
   std::string colmap_executable = "colmap";  // bare name ($PATH) or path
   int colmap_threads = -1;              // COLMAP threads per step; −1 = all cores
   int sip_iterations = 20;              // LM iterations per SIP phase, ≥ 1
-  std::string work_folder;              // captures and COLMAP runs ("" = a temp dir, removed)
+  std::string work_folder;              // captures, COLMAP runs and, for diagnostics, the SIP
+                                        // results, labels.json, camera_apriltag.json and
+                                        // association_{apriltag,reference}.json ("" = a temp
+                                        // dir, removed)
   bool Check(std::string* problem = nullptr) const;
 };
 

@@ -94,13 +94,21 @@ bool AssociationOptions::Check() const {
          out_of_view_cost >= 0.0 && position_weight >= 0.0 && position_scale_px > 0.0 &&
          min_evidence_frames >= 1 && max_exchange_rounds >= 0 && relative_max_cost >= 0.0 &&
          min_adaptive_max_cost >= 0.0 && min_align_keypoints >= 3 && align_iterations >= 0 &&
-         align_robust_scale_px > 0.0 && tracklet_cost_quantile <= 1.0;
+         align_robust_scale_px > 0.0 && tracklet_cost_quantile <= 1.0 &&
+         translation_weight >= 0.0 && continuity_weight >= 0.0 && offset_tolerance_m >= 0.0 &&
+         offset_scale_m > 0.0 && offset_depth_ratio >= 1.0 && offset_drift_mps >= 0.0 &&
+         offset_end_frames >= 1 && frame_rate_hz > 0.0 && bridge_max_frames >= 0 &&
+         bridge_max_gap_frames >= 0 && bridge_max_jump_cost >= 0.0 &&
+         bridge_max_jump_cost <= 1.0 && bridge_max_px > 0.0;
 }
 
 std::string AssociationSummary::BriefReport() const {
   return StrCat("association: ", num_assigned_tracklets, " of ", num_tracklets,
                 " tracklets assigned to ", num_wearers, " wearers, objective ", greedy_objective,
-                " (greedy) -> ", objective, " after ", num_exchange_rounds, " exchange rounds");
+                " (greedy) -> ", objective, " after ", num_exchange_rounds, " exchange rounds",
+                num_bridged_tracklets > 0
+                    ? StrCat(", ", num_bridged_tracklets, " short tracklets by gap filling")
+                    : std::string());
 }
 
 WearerFrame2D ProjectWearerFrame(const Eigen::Matrix<double, kSmplNumJoints, 3>& joints_in_world,
@@ -129,6 +137,7 @@ WearerFrame2D ProjectWearerFrame(const Eigen::Matrix<double, kSmplNumJoints, 3>&
   }
   SetLimbDirections(px, visible, options.min_limb_length_px, &out);
   out.camera_matrix = camera_matrix;
+  out.cam_from_world_rotation = rotation;
   for (int j = 0; j < kSmplNumJoints; ++j) {
     const Eigen::Vector3d joint_in_cam =
         rotation * joints_in_world.row(j).transpose() + translation;
@@ -228,18 +237,25 @@ WearerFrame2D MovedPrediction(const WearerFrame2D& wearer, const Eigen::Vector3d
 
 }  // namespace
 
-double DetectionWearerCost(const DetectionKeypoints& detection, const WearerFrame2D& wearer,
-                           const AssociationOptions& options) {
+namespace {
+
+// DetectionWearerCost, also returning the fitted camera-frame translation (*fitted = whether
+// there is one).
+double FrameCost(const DetectionKeypoints& detection, const WearerFrame2D& wearer,
+                 const AssociationOptions& options, Eigen::Vector3d* t_in_cam, bool* fitted) {
   VIPCAP_CHECK(detection.rows() == kSmplNumJoints, "detections need ", kSmplNumJoints,
                " keypoints in SMPL-joint order, got ", detection.rows());
+  *fitted = false;
+  if (!wearer.known) return std::numeric_limits<double>::quiet_NaN();
   const bool align = options.align_translation && wearer.has_joints_in_cam;
   if (!align && !wearer.InView()) return options.out_of_view_cost;
   WearerFrame2D moved;
   if (align) {
-    Eigen::Vector3d t;
+    Eigen::Vector3d& t = *t_in_cam;
     if (!AlignWearerToDetection(detection, wearer, options, &t)) {
       return std::numeric_limits<double>::quiet_NaN();
     }
+    *fitted = true;
     moved = MovedPrediction(wearer, t, /*min_depth_m=*/1e-3, options.min_limb_length_px);
   }
   const WearerFrame2D& prediction = align ? moved : wearer;
@@ -283,51 +299,272 @@ double DetectionWearerCost(const DetectionKeypoints& detection, const WearerFram
   return std::numeric_limits<double>::quiet_NaN();
 }
 
-Eigen::MatrixXd TrackletWearerCosts(const DetectionSequence& detections,
-                                    const std::vector<Tracklet>& tracklets,
-                                    const std::vector<std::vector<WearerFrame2D>>& predicted,
-                                    const AssociationOptions& options) {
+// r of OffsetConsistencyCost / OffsetJumpCost: |d| with its component along the camera axis
+// divided by offset_depth_ratio.
+double OffsetDistance(const Eigen::Vector3d& d, const Eigen::Vector3d& view_axis,
+                      const AssociationOptions& options) {
+  const double along = d.dot(view_axis);
+  const Eigen::Vector3d across = d - along * view_axis;
+  return std::sqrt(across.squaredNorm() + std::pow(along / options.offset_depth_ratio, 2));
+}
+
+double Clamp01(double x) { return std::min(1.0, std::max(0.0, x)); }
+
+// Quantile q ∈ [0, 1] of v (linear interpolation between order statistics); q < 0 = the mean.
+double Quantile(std::vector<double> v, double q) {
+  VIPCAP_CHECK(!v.empty(), "quantile of nothing");
+  const int n = static_cast<int>(v.size());
+  if (q < 0.0) return std::accumulate(v.begin(), v.end(), 0.0) / n;
+  std::sort(v.begin(), v.end());
+  const double at = q * (n - 1);
+  const int lo = static_cast<int>(std::floor(at));
+  const int hi = std::min(n - 1, lo + 1);
+  return v[lo] + (at - lo) * (v[hi] - v[lo]);
+}
+
+// Per-coordinate median of points[begin, end).
+Eigen::Vector3d MedianPoint(const std::vector<Eigen::Vector3d>& points, int begin, int end) {
+  Eigen::Vector3d m;
+  for (int k = 0; k < 3; ++k) {
+    std::vector<double> c;
+    for (int i = begin; i < end; ++i) c.push_back(points[i](k));
+    m(k) = Quantile(c, 0.5);
+  }
+  return m;
+}
+
+}  // namespace
+
+double DetectionWearerCost(const DetectionKeypoints& detection, const WearerFrame2D& wearer,
+                           const AssociationOptions& options) {
+  Eigen::Vector3d t;
+  bool fitted;
+  return FrameCost(detection, wearer, options, &t, &fitted);
+}
+
+double OffsetConsistencyCost(const std::vector<Eigen::Vector3d>& offsets,
+                             const std::vector<Eigen::Vector3d>& view_axes,
+                             const std::vector<double>& time_s,
+                             const AssociationOptions& options) {
+  const int n = static_cast<int>(offsets.size());
+  VIPCAP_CHECK(view_axes.size() == offsets.size() && time_s.size() == offsets.size(),
+               "offsets, view axes and times differ in length");
+  if (n <= 1) return 0.0;
+  const Eigen::Vector3d centre = MedianPoint(offsets, 0, n);
+  const double mid_time = Quantile(time_s, 0.5);
+  std::vector<double> terms(n);
+  for (int i = 0; i < n; ++i) {
+    const double r = OffsetDistance(offsets[i] - centre, view_axes[i], options);
+    const double allowed =
+        options.offset_tolerance_m + options.offset_drift_mps * std::abs(time_s[i] - mid_time);
+    terms[i] = Clamp01((r - allowed) / options.offset_scale_m);
+  }
+  return Quantile(terms, options.tracklet_cost_quantile);
+}
+
+double OffsetJumpCost(const TrackletOffset& before, const TrackletOffset& after,
+                      const AssociationOptions& options) {
+  if (!before.valid() || !after.valid()) return 0.0;
+  const double r =
+      OffsetDistance(after.first_in_world - before.last_in_world, after.first_view_axis, options);
+  const double gap_s = std::abs(after.first_frame - before.last_frame) / options.frame_rate_hz;
+  return Clamp01((r - options.offset_tolerance_m - options.offset_drift_mps * gap_s) /
+                 options.offset_scale_m);
+}
+
+std::vector<Eigen::Vector3d> FootContactTrajectory(
+    const std::vector<Eigen::Matrix<double, kSmplNumJoints, 3>>& joints_in_world,
+    const std::vector<bool>& valid, double stance_hysteresis_m) {
+  VIPCAP_CHECK(valid.size() == joints_in_world.size(), "valid has ", valid.size(),
+               " entries for ", joints_in_world.size(), " frames");
+  const int n = static_cast<int>(joints_in_world.size());
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::vector<Eigen::Vector3d> out(n, Eigen::Vector3d::Constant(nan));
+  constexpr int kFeet[2] = {kLeftFoot, kRightFoot};
+  int prev = -1;    // last valid frame
+  int stance = -1;  // 0 / 1: index into kFeet
+  for (int f = 0; f < n; ++f) {
+    const auto& j = joints_in_world[f];
+    if (!valid[f] || !j.row(kPelvis).allFinite() || !j.row(kLeftFoot).allFinite() ||
+        !j.row(kRightFoot).allFinite()) {
+      continue;
+    }
+    const Eigen::Vector3d pelvis = j.row(kPelvis).transpose();
+    if (prev < 0) {
+      out[f] = pelvis;
+    } else {
+      const auto& p = joints_in_world[prev];
+      // The stance foot: the lower one over both frames, kept unless the other is clearly lower.
+      double height[2];
+      for (int k = 0; k < 2; ++k) height[k] = std::max(p(kFeet[k], 1), j(kFeet[k], 1));
+      const int lower = height[0] <= height[1] ? 0 : 1;
+      if (stance < 0 || (lower != stance && height[lower] < height[stance] - stance_hysteresis_m)) {
+        stance = lower;
+      }
+      Eigen::Vector3d step = pelvis - p.row(kPelvis).transpose();  // the joints' own motion
+      if (prev == f - 1) {
+        const Eigen::Vector3d now = pelvis - j.row(kFeet[stance]).transpose();
+        const Eigen::Vector3d before =
+            p.row(kPelvis).transpose() - p.row(kFeet[stance]).transpose();
+        step.x() = now.x() - before.x();
+        step.z() = now.z() - before.z();
+      }
+      out[f] = out[prev] + step;
+    }
+    prev = f;
+  }
+  return out;
+}
+
+TrackletEvidence TrackletWearerEvidence(const DetectionSequence& detections,
+                                        const std::vector<Tracklet>& tracklets,
+                                        const std::vector<std::vector<WearerFrame2D>>& predicted,
+                                        const AssociationOptions& options) {
   VIPCAP_CHECK(options.Check(), "invalid AssociationOptions");
   const int num_wearers = static_cast<int>(predicted.size());
   for (int w = 0; w < num_wearers; ++w) {
     VIPCAP_CHECK(predicted[w].size() == detections.size(), "wearer ", w, ": ", predicted[w].size(),
                  " predicted frames for ", detections.size(), " detection frames");
   }
-  Eigen::MatrixXd cost(tracklets.size(), num_wearers);
+  TrackletEvidence evidence;
+  evidence.cost.resize(tracklets.size(), num_wearers);
+  evidence.offset.assign(tracklets.size(), std::vector<TrackletOffset>(num_wearers));
   for (int t = 0; t < static_cast<int>(tracklets.size()); ++t) {
     const Tracklet& tr = tracklets[t];
     for (int w = 0; w < num_wearers; ++w) {
-      double sum = 0.0;
-      int n = 0;
       std::vector<double> frame_costs;
+      // Offsets o(f) = Rᵀ t − shift of the frames with a fit, their camera axes and times.
+      std::vector<Eigen::Vector3d> offsets, axes;
+      std::vector<double> times;
+      std::vector<int> fit_frames;
       for (int i = 0; i < tr.size(); ++i) {
         const int f = tr.frames[i];
         VIPCAP_CHECK(f >= 0 && f < static_cast<int>(detections.size()) && tr.detections[i] >= 0 &&
                          tr.detections[i] < static_cast<int>(detections[f].size()),
                      "tracklet ", t, " refers to a detection that does not exist");
+        const WearerFrame2D& wearer = predicted[w][f];
+        Eigen::Vector3d t_in_cam;
+        bool fitted = false;
         const double c =
-            DetectionWearerCost(detections[f][tr.detections[i]], predicted[w][f], options);
-        if (std::isnan(c)) continue;
-        sum += c;
-        ++n;
-        frame_costs.push_back(c);
+            FrameCost(detections[f][tr.detections[i]], wearer, options, &t_in_cam, &fitted);
+        if (!std::isnan(c)) frame_costs.push_back(c);
+        // A fit without limb evidence (no limb in both) still says where the wearer would be.
+        if (!fitted) continue;
+        const Eigen::Matrix3d world_from_cam = wearer.cam_from_world_rotation.transpose();
+        const Eigen::Vector3d o = world_from_cam * t_in_cam - wearer.trajectory_shift_in_world;
+        if (!o.allFinite()) continue;
+        offsets.push_back(o);
+        axes.push_back(world_from_cam.col(2));
+        times.push_back(f / options.frame_rate_hz);
+        fit_frames.push_back(f);
       }
+      TrackletOffset& off = evidence.offset[t][w];
+      off.num_fits = static_cast<int>(offsets.size());
+      if (off.valid()) {
+        const int k = std::min(off.num_fits, options.offset_end_frames);
+        off.first_frame = fit_frames.front();
+        off.last_frame = fit_frames.back();
+        off.first_in_world = MedianPoint(offsets, 0, k);
+        off.last_in_world = MedianPoint(offsets, off.num_fits - k, off.num_fits);
+        off.first_view_axis = axes.front();
+        off.last_view_axis = axes.back();
+        off.consistency = OffsetConsistencyCost(offsets, axes, times, options);
+      }
+      const int n = static_cast<int>(frame_costs.size());
       if (n < options.min_evidence_frames) {
-        cost(t, w) = kInf;
-      } else if (options.tracklet_cost_quantile < 0.0) {
-        cost(t, w) = sum / n;
-      } else {
-        // Linear interpolation between order statistics (the median of 2 is their mean).
-        std::sort(frame_costs.begin(), frame_costs.end());
-        const double at = options.tracklet_cost_quantile * (n - 1);
-        const int lo = static_cast<int>(std::floor(at));
-        const int hi = std::min(n - 1, lo + 1);
-        cost(t, w) = frame_costs[lo] + (at - lo) * (frame_costs[hi] - frame_costs[lo]);
+        evidence.cost(t, w) = kInf;
+        continue;
       }
+      const double limb = Quantile(frame_costs, options.tracklet_cost_quantile);
+      double cost = limb;
+      // Capped at 1 (or the limb cost when it is above): anything that high is ineligible.
+      if (off.valid() && off.consistency > 0.0) {
+        cost = std::min(limb + options.translation_weight * off.consistency, std::max(1.0, limb));
+      }
+      evidence.cost(t, w) = cost;
     }
   }
-  return cost;
+  return evidence;
 }
+
+Eigen::MatrixXd TrackletWearerCosts(const DetectionSequence& detections,
+                                    const std::vector<Tracklet>& tracklets,
+                                    const std::vector<std::vector<WearerFrame2D>>& predicted,
+                                    const AssociationOptions& options) {
+  return TrackletWearerEvidence(detections, tracklets, predicted, options).cost;
+}
+
+namespace {
+
+// The continuity penalties between consecutive tracklets of one wearer (AssignTracklets with
+// evidence). Inactive (all zero) without offsets or with continuity_weight = 0.
+class Continuity {
+ public:
+  // gain: the pairs' gains at the thresholds in use (the penalty is a fraction of them).
+  Continuity(const std::vector<Tracklet>& tracklets, const TrackletEvidence* evidence,
+             const Eigen::MatrixXd& gain, const AssociationOptions& options)
+      : tracklets_(tracklets), evidence_(evidence), gain_(gain), options_(options) {
+    active_ = evidence != nullptr && options.continuity_weight > 0.0;
+    if (active_) {
+      VIPCAP_CHECK(evidence->offset.size() == tracklets.size(), "evidence has ",
+                   evidence->offset.size(), " offset rows for ", tracklets.size(), " tracklets");
+    }
+  }
+  bool active() const { return active_; }
+  // Penalty for wearer w taking `after` right after `before` (before ends before after starts).
+  double Penalty(int before, int after, int w) const {
+    if (!active_) return 0.0;
+    const double jump =
+        OffsetJumpCost(evidence_->offset[before][w], evidence_->offset[after][w], options_);
+    if (!(jump > 0.0)) return 0.0;
+    return options_.continuity_weight * jump *
+           std::max(0.0, std::min(gain_(before, w), gain_(after, w)));
+  }
+  // Σ over wearers of the penalties of their consecutive tracklets.
+  double Total(const std::vector<int>& owner, int num_wearers) const {
+    if (!active_) return 0.0;
+    double total = 0.0;
+    for (int w = 0; w < num_wearers; ++w) {
+      std::vector<int> chain;
+      for (int t = 0; t < static_cast<int>(owner.size()); ++t) {
+        if (owner[t] == w) chain.push_back(t);
+      }
+      std::sort(chain.begin(), chain.end(), [&](int a, int b) {
+        return tracklets_[a].first_frame() < tracklets_[b].first_frame();
+      });
+      for (size_t k = 1; k < chain.size(); ++k) total += Penalty(chain[k - 1], chain[k], w);
+    }
+    return total;
+  }
+
+ private:
+  const std::vector<Tracklet>& tracklets_;
+  const TrackletEvidence* evidence_;
+  const Eigen::MatrixXd& gain_;
+  AssociationOptions options_;
+  bool active_ = false;
+};
+
+double Objective(const Eigen::MatrixXd& gain, const std::vector<int>& owner,
+                 const Continuity& continuity) {
+  double total = 0.0;
+  for (int t = 0; t < static_cast<int>(owner.size()); ++t) {
+    if (owner[t] >= 0) total += gain(t, owner[t]);
+  }
+  return total - continuity.Total(owner, static_cast<int>(gain.cols()));
+}
+
+// gain matrix for per-wearer thresholds.
+Eigen::MatrixXd GainMatrix(const std::vector<Tracklet>& tracklets, const Eigen::MatrixXd& cost,
+                           const std::vector<double>& max_cost) {
+  Eigen::MatrixXd gain(tracklets.size(), cost.cols());
+  for (int t = 0; t < static_cast<int>(tracklets.size()); ++t) {
+    for (int w = 0; w < cost.cols(); ++w) gain(t, w) = Gain(tracklets, cost, t, w, max_cost[w]);
+  }
+  return gain;
+}
+
+}  // namespace
 
 double AssignmentObjective(const std::vector<Tracklet>& tracklets, const Eigen::MatrixXd& cost,
                            const std::vector<int>& wearer_of_tracklet,
@@ -340,18 +577,93 @@ double AssignmentObjective(const std::vector<Tracklet>& tracklets, const Eigen::
   return total;
 }
 
+double AssignmentObjective(const std::vector<Tracklet>& tracklets,
+                           const TrackletEvidence& evidence,
+                           const std::vector<int>& wearer_of_tracklet,
+                           const AssociationOptions& options) {
+  const Eigen::MatrixXd gain = GainMatrix(
+      tracklets, evidence.cost, std::vector<double>(evidence.cost.cols(), options.max_cost));
+  const Continuity continuity(tracklets, &evidence, gain, options);
+  return AssignmentObjective(tracklets, evidence.cost, wearer_of_tracklet, options) -
+         continuity.Total(wearer_of_tracklet, static_cast<int>(evidence.cost.cols()));
+}
+
 namespace {
 
-// Block-coordinate ascent from *owner: each wearer in `order` re-chooses its whole set by exact
-// weighted interval scheduling, with adjusted weight gain(t, w) − gain(t, owner) for tracklets
-// owned by another wearer (taking one from it costs that wearer its gain). A wearer's set is
-// replaced only on a strict improvement, so the objective never decreases and the loop ends.
-// Returns the number of sweeps made.
+// Wearer w's best set of pairwise span-disjoint candidates (sorted by last frame) for the
+// weights: exact weighted interval scheduling. Without continuity: predecessor by binary
+// search, O(n log n). With it: the state is the last chosen tracklet and a transition from i to
+// j pays Penalty(i, j, w), O(n²). Returns the value; *chosen gets the set.
+double BestChain(const std::vector<Tracklet>& tracklets, const std::vector<int>& cand,
+                 const std::vector<double>& weight, const Continuity& continuity, int w,
+                 std::vector<int>* chosen) {
+  const int n = static_cast<int>(cand.size());
+  chosen->clear();
+  if (!continuity.active()) {
+    std::vector<double> best(n + 1, 0.0);  // best[j]: best value using cand[0..j)
+    std::vector<int> prev(n, 0);           // candidates ending before cand[j] starts
+    for (int j = 0; j < n; ++j) {
+      const int first = tracklets[cand[j]].first_frame();
+      int lo = 0, hi = j;  // sorted by last frame: binary search
+      while (lo < hi) {
+        const int mid = (lo + hi) / 2;
+        if (tracklets[cand[mid]].last_frame() < first) {
+          lo = mid + 1;
+        } else {
+          hi = mid;
+        }
+      }
+      prev[j] = lo;
+      best[j + 1] = std::max(best[j], weight[cand[j]] + best[lo]);
+    }
+    for (int j = n; j > 0;) {
+      if (weight[cand[j - 1]] + best[prev[j - 1]] > best[j - 1]) {
+        chosen->push_back(cand[j - 1]);
+        j = prev[j - 1];
+      } else {
+        --j;
+      }
+    }
+    return best[n];
+  }
+  std::vector<double> end(n);   // best value of a chain ending with cand[j]
+  std::vector<int> from(n, -1);  // its predecessor (index into cand), −1 = first
+  double best = 0.0;
+  int best_j = -1;
+  for (int j = 0; j < n; ++j) {
+    const int first = tracklets[cand[j]].first_frame();
+    double base = 0.0;
+    for (int i = 0; i < j; ++i) {
+      if (!(tracklets[cand[i]].last_frame() < first)) continue;
+      const double v = end[i] - continuity.Penalty(cand[i], cand[j], w);
+      if (v > base) {
+        base = v;
+        from[j] = i;
+      }
+    }
+    end[j] = weight[cand[j]] + base;
+    if (end[j] > best) {
+      best = end[j];
+      best_j = j;
+    }
+  }
+  for (int j = best_j; j >= 0; j = from[j]) chosen->push_back(cand[j]);
+  return best;
+}
+
+// Block-coordinate ascent from *owner: each wearer in `order` re-chooses its whole set by
+// BestChain, with adjusted weight gain(t, w) − gain(t, owner) for tracklets owned by another
+// wearer (taking one from it costs that wearer its gain). A wearer's set is replaced only on a
+// strict improvement of the objective (with continuity: recomputed in full, since taking a
+// tracklet also changes the other wearer's chain), so the objective never decreases and the
+// loop ends. Returns the number of sweeps made.
 int Ascend(const std::vector<Tracklet>& tracklets, const Eigen::MatrixXd& gain,
-           const std::vector<int>& order, int max_rounds, std::vector<int>* owner_io) {
+           const Continuity& continuity, const std::vector<int>& order, int max_rounds,
+           std::vector<int>* owner_io) {
   std::vector<int>& owner = *owner_io;
   const int num_tracklets = static_cast<int>(tracklets.size());
   int rounds = 0;
+  double objective = Objective(gain, owner, continuity);
   for (; rounds < max_rounds; ++rounds) {
     bool changed = false;
     for (int w : order) {
@@ -374,37 +686,21 @@ int Ascend(const std::vector<Tracklet>& tracklets, const Eigen::MatrixXd& gain,
         }
         return a < b;
       });
-      const int n = static_cast<int>(cand.size());
-      std::vector<double> best(n + 1, 0.0);  // best[j]: best value using cand[0..j)
-      std::vector<int> prev(n, 0);           // candidates ending before cand[j] starts
-      for (int j = 0; j < n; ++j) {
-        const int first = tracklets[cand[j]].first_frame();
-        int lo = 0, hi = j;  // sorted by last frame: binary search
-        while (lo < hi) {
-          const int mid = (lo + hi) / 2;
-          if (tracklets[cand[mid]].last_frame() < first) {
-            lo = mid + 1;
-          } else {
-            hi = mid;
-          }
-        }
-        prev[j] = lo;
-        best[j + 1] = std::max(best[j], weight[cand[j]] + best[lo]);
-      }
-      if (!(best[n] > current + kEps * (1.0 + std::abs(current)))) continue;
       std::vector<int> chosen;
-      for (int j = n; j > 0;) {
-        if (weight[cand[j - 1]] + best[prev[j - 1]] > best[j - 1]) {
-          chosen.push_back(cand[j - 1]);
-          j = prev[j - 1];
-        } else {
-          --j;
-        }
-      }
+      const double value = BestChain(tracklets, cand, weight, continuity, w, &chosen);
+      std::vector<int> next = owner;
       for (int t = 0; t < num_tracklets; ++t) {
-        if (owner[t] == w) owner[t] = -1;
+        if (next[t] == w) next[t] = -1;
       }
-      for (int t : chosen) owner[t] = w;  // taken from another wearer if it had it
+      for (int t : chosen) next[t] = w;  // taken from another wearer if it had it
+      if (continuity.active()) {
+        const double next_objective = Objective(gain, next, continuity);
+        if (!(next_objective > objective + kEps * (1.0 + std::abs(objective)))) continue;
+        objective = next_objective;
+      } else if (!(value > current + kEps * (1.0 + std::abs(current)))) {
+        continue;
+      }
+      owner = next;
       changed = true;
     }
     if (!changed) break;
@@ -412,30 +708,18 @@ int Ascend(const std::vector<Tracklet>& tracklets, const Eigen::MatrixXd& gain,
   return rounds;
 }
 
-double Objective(const Eigen::MatrixXd& gain, const std::vector<int>& owner) {
-  double total = 0.0;
-  for (int t = 0; t < static_cast<int>(owner.size()); ++t) {
-    if (owner[t] >= 0) total += gain(t, owner[t]);
-  }
-  return total;
-}
-
-}  // namespace
-
-namespace {
-
 // The assignment for fixed per-wearer thresholds max_cost[w]: greedy, then exchange.
 std::vector<int> SolveFixed(const std::vector<Tracklet>& tracklets, const Eigen::MatrixXd& cost,
-                            const std::vector<double>& max_cost, int max_rounds,
-                            AssociationSummary* summary) {
+                            const TrackletEvidence* evidence, const AssociationOptions& options,
+                            const std::vector<double>& max_cost, AssociationSummary* summary) {
   const int num_tracklets = static_cast<int>(tracklets.size());
   const int num_wearers = static_cast<int>(cost.cols());
-  Eigen::MatrixXd gain(num_tracklets, num_wearers);
-  for (int t = 0; t < num_tracklets; ++t) {
-    for (int w = 0; w < num_wearers; ++w) gain(t, w) = Gain(tracklets, cost, t, w, max_cost[w]);
-  }
+  const int max_rounds = options.max_exchange_rounds;
+  const Eigen::MatrixXd gain = GainMatrix(tracklets, cost, max_cost);
+  const Continuity continuity(tracklets, evidence, gain, options);
 
-  // 1. Greedy over eligible pairs by decreasing gain (ties: lower tracklet, then wearer index).
+  // 1. Greedy over eligible pairs by decreasing gain (ties: lower tracklet, then wearer index);
+  // it ignores continuity, which the exchange then accounts for.
   std::vector<int> owner(num_tracklets, -1);
   {
     std::vector<std::vector<int>> owned(num_wearers);
@@ -463,15 +747,15 @@ std::vector<int> SolveFixed(const std::vector<Tracklet>& tracklets, const Eigen:
       owned[p.w].push_back(p.t);
     }
   }
-  const double greedy_objective = Objective(gain, owner);
+  const double greedy_objective = Objective(gain, owner, continuity);
 
   // 2. Exchange: coordinate ascent from the greedy, and restarts from the empty assignment with
   // every order of the wearers (all W! orders for W ≤ 5, else identity and reverse); the best
   // local optimum wins (ties: the earliest start, so the greedy start first).
   std::vector<int> order(num_wearers);
   std::iota(order.begin(), order.end(), 0);
-  int rounds = Ascend(tracklets, gain, order, max_rounds, &owner);
-  double best_objective = Objective(gain, owner);
+  int rounds = Ascend(tracklets, gain, continuity, order, max_rounds, &owner);
+  double best_objective = Objective(gain, owner, continuity);
   std::vector<std::vector<int>> restarts;
   if (num_wearers <= 5) {
     do {
@@ -483,8 +767,8 @@ std::vector<int> SolveFixed(const std::vector<Tracklet>& tracklets, const Eigen:
   }
   for (const std::vector<int>& start_order : restarts) {
     std::vector<int> candidate(num_tracklets, -1);
-    const int r = Ascend(tracklets, gain, start_order, max_rounds, &candidate);
-    const double value = Objective(gain, candidate);
+    const int r = Ascend(tracklets, gain, continuity, start_order, max_rounds, &candidate);
+    const double value = Objective(gain, candidate, continuity);
     rounds += r;
     if (value > best_objective + kEps * (1.0 + std::abs(best_objective))) {
       best_objective = value;
@@ -518,11 +802,9 @@ double ReferenceCost(const std::vector<Tracklet>& tracklets, const Eigen::Matrix
   return costs.back().first;
 }
 
-}  // namespace
-
-std::vector<int> AssignTracklets(const std::vector<Tracklet>& tracklets,
-                                 const Eigen::MatrixXd& cost, const AssociationOptions& options,
-                                 AssociationSummary* summary) {
+std::vector<int> Assign(const std::vector<Tracklet>& tracklets, const Eigen::MatrixXd& cost,
+                        const TrackletEvidence* evidence, const AssociationOptions& options,
+                        AssociationSummary* summary) {
   VIPCAP_CHECK(options.Check(), "invalid AssociationOptions");
   const int num_tracklets = static_cast<int>(tracklets.size());
   const int num_wearers = static_cast<int>(cost.cols());
@@ -533,8 +815,7 @@ std::vector<int> AssignTracklets(const std::vector<Tracklet>& tracklets,
   s.num_tracklets = num_tracklets;
   s.num_wearers = num_wearers;
   s.max_cost_of_wearer.assign(num_wearers, options.max_cost);
-  std::vector<int> owner =
-      SolveFixed(tracklets, cost, s.max_cost_of_wearer, options.max_exchange_rounds, &s);
+  std::vector<int> owner = SolveFixed(tracklets, cost, evidence, options, s.max_cost_of_wearer, &s);
   if (options.relative_max_cost > 0.0) {
     // Pass 2: per-wearer thresholds from how well the wearer's own tracklets fit.
     for (int w = 0; w < num_wearers; ++w) {
@@ -544,7 +825,7 @@ std::vector<int> AssignTracklets(const std::vector<Tracklet>& tracklets,
           std::min(options.max_cost,
                    std::max(options.min_adaptive_max_cost, options.relative_max_cost * reference));
     }
-    owner = SolveFixed(tracklets, cost, s.max_cost_of_wearer, options.max_exchange_rounds, &s);
+    owner = SolveFixed(tracklets, cost, evidence, options, s.max_cost_of_wearer, &s);
   }
   s.num_assigned_tracklets =
       static_cast<int>(std::count_if(owner.begin(), owner.end(), [](int o) { return o >= 0; }));
@@ -552,14 +833,165 @@ std::vector<int> AssignTracklets(const std::vector<Tracklet>& tracklets,
   return owner;
 }
 
+}  // namespace
+
+std::vector<int> AssignTracklets(const std::vector<Tracklet>& tracklets,
+                                 const Eigen::MatrixXd& cost, const AssociationOptions& options,
+                                 AssociationSummary* summary) {
+  return Assign(tracklets, cost, nullptr, options, summary);
+}
+
+std::vector<int> AssignTracklets(const std::vector<Tracklet>& tracklets,
+                                 const TrackletEvidence& evidence,
+                                 const AssociationOptions& options,
+                                 AssociationSummary* summary) {
+  return Assign(tracklets, evidence.cost, &evidence, options, summary);
+}
+
+namespace {
+
+// The confidence-weighted mean distance (px) between the detection's usable keypoints and the
+// wearer's joints placed at world offset `offset` (o = Rᵀ t − shift, so t = R (o + shift));
+// +inf when they share no keypoint.
+double PlacedKeypointDistance(const DetectionKeypoints& detection, const WearerFrame2D& wearer,
+                              const Eigen::Vector3d& offset, const AssociationOptions& options) {
+  if (!wearer.has_joints_in_cam) return kInf;
+  const Eigen::Vector3d t =
+      wearer.cam_from_world_rotation * (offset + wearer.trajectory_shift_in_world);
+  const WearerFrame2D placed =
+      MovedPrediction(wearer, t, /*min_depth_m=*/1e-3, options.min_limb_length_px);
+  double sum = 0.0, weight = 0.0;
+  for (int j = 0; j < kSmplNumJoints; ++j) {
+    if (!placed.joint_visible[j] || !Usable(detection, j, options.min_confidence)) continue;
+    sum += detection(j, 2) * std::hypot(detection(j, 0) - placed.joint_px(j, 0),
+                                        detection(j, 1) - placed.joint_px(j, 1));
+    weight += detection(j, 2);
+  }
+  return weight > 0.0 ? sum / weight : kInf;
+}
+
+// Pass 3 (AssociationOptions::bridge_*): gives unassigned short tracklets to the wearer whose
+// gap they fill by position. Repeats while it fills something (a filled fragment is a neighbour
+// for the next). Returns the number of tracklets filled.
+int FillGaps(const DetectionSequence& detections, const std::vector<Tracklet>& tracklets,
+             const std::vector<std::vector<WearerFrame2D>>& predicted,
+             const TrackletEvidence& evidence, const AssociationOptions& options,
+             std::vector<int>* owner_io) {
+  std::vector<int>& owner = *owner_io;
+  const int num_tracklets = static_cast<int>(tracklets.size());
+  const int num_wearers = static_cast<int>(predicted.size());
+  if (options.bridge_max_frames <= 0 || num_wearers == 0) return 0;
+  int filled = 0;
+  for (bool changed = true; changed;) {
+    changed = false;
+    // candidates[t]: the wearers that could take t.
+    std::vector<std::vector<int>> candidates(num_tracklets);
+    for (int t = 0; t < num_tracklets; ++t) {
+      const Tracklet& tr = tracklets[t];
+      if (owner[t] >= 0 || tr.size() > options.bridge_max_frames) continue;
+      for (int w = 0; w < num_wearers; ++w) {
+        // A limb cost, where there is one, must be below the fixed threshold and lower than
+        // every other wearer's (people who cross are at one place: position alone is not
+        // enough then).
+        const double cost = evidence.cost(t, w);
+        if (std::isfinite(cost)) {
+          bool best = cost < options.max_cost;
+          for (int v = 0; v < num_wearers && best; ++v) best = v == w || cost < evidence.cost(t, v);
+          if (!best) continue;
+        }
+        // w's nearest tracklets before and after t; none may overlap it.
+        int before = -1, after = -1;
+        bool overlaps = false;
+        for (int u = 0; u < num_tracklets && !overlaps; ++u) {
+          if (owner[u] != w) continue;
+          const Tracklet& other = tracklets[u];
+          if (SpansOverlap(other, tr)) {
+            overlaps = true;
+          } else if (other.last_frame() < tr.first_frame()) {
+            if (before < 0 || other.last_frame() > tracklets[before].last_frame()) before = u;
+          } else if (after < 0 || other.first_frame() < tracklets[after].first_frame()) {
+            after = u;
+          }
+        }
+        if (overlaps) continue;
+        const int reach = options.bridge_max_gap_frames + 1;
+        if (before >= 0 && (tr.first_frame() - tracklets[before].last_frame() > reach ||
+                            !evidence.offset[before][w].valid())) {
+          before = -1;
+        }
+        if (after >= 0 && (tracklets[after].first_frame() - tr.last_frame() > reach ||
+                           !evidence.offset[after][w].valid())) {
+          after = -1;
+        }
+        if (before < 0 && after < 0) continue;
+        // Position: the fit's offset does not jump from the neighbours', or (with no fit, or a
+        // fit too noisy for that) the wearer placed at the neighbours' offset, interpolated
+        // between both, reprojects onto the detection's keypoints.
+        const TrackletOffset& mine = evidence.offset[t][w];
+        const double max_jump = options.bridge_max_jump_cost;
+        bool agrees =
+            mine.valid() &&
+            (before < 0 || OffsetJumpCost(evidence.offset[before][w], mine, options) <= max_jump) &&
+            (after < 0 || OffsetJumpCost(mine, evidence.offset[after][w], options) <= max_jump);
+        for (int i = 0; i < tr.size() && !agrees; ++i) {
+          const int f = tr.frames[i];
+          Eigen::Vector3d offset;
+          if (before >= 0 && after >= 0) {
+            const TrackletOffset& a = evidence.offset[before][w];
+            const TrackletOffset& b = evidence.offset[after][w];
+            const double s = static_cast<double>(f - a.last_frame) /
+                             std::max(1, b.first_frame - a.last_frame);
+            offset = (1.0 - s) * a.last_in_world + s * b.first_in_world;
+          } else if (before >= 0) {
+            offset = evidence.offset[before][w].last_in_world;
+          } else {
+            offset = evidence.offset[after][w].first_in_world;
+          }
+          if (PlacedKeypointDistance(detections[f][tr.detections[i]], predicted[w][f], offset,
+                                     options) > options.bridge_max_px) {
+            break;  // one frame off: the fragment does not agree
+          }
+          agrees = i + 1 == tr.size();
+        }
+        if (agrees) candidates[t].push_back(w);
+      }
+    }
+    // Unambiguous candidates only: one wearer, and no overlapping candidate of that wearer.
+    for (int t = 0; t < num_tracklets; ++t) {
+      if (candidates[t].size() != 1) continue;
+      const int w = candidates[t][0];
+      bool clash = false;
+      for (int u = 0; u < num_tracklets && !clash; ++u) {
+        clash = u != t && candidates[u].size() == 1 && candidates[u][0] == w &&
+                SpansOverlap(tracklets[u], tracklets[t]);
+      }
+      if (clash) continue;
+      owner[t] = w;
+      ++filled;
+      changed = true;
+    }
+  }
+  return filled;
+}
+
+}  // namespace
+
 AssociationResult AssociateTracklets(const DetectionSequence& detections,
                                      const std::vector<Tracklet>& tracklets,
                                      const std::vector<std::vector<WearerFrame2D>>& predicted,
                                      const AssociationOptions& options,
                                      AssociationSummary* summary) {
   AssociationResult result;
-  result.cost = TrackletWearerCosts(detections, tracklets, predicted, options);
-  result.wearer_of_tracklet = AssignTracklets(tracklets, result.cost, options, summary);
+  const TrackletEvidence evidence =
+      TrackletWearerEvidence(detections, tracklets, predicted, options);
+  result.cost = evidence.cost;
+  result.wearer_of_tracklet = AssignTracklets(tracklets, evidence, options, summary);
+  const int bridged =
+      FillGaps(detections, tracklets, predicted, evidence, options, &result.wearer_of_tracklet);
+  if (summary != nullptr) {
+    summary->num_bridged_tracklets = bridged;
+    summary->num_assigned_tracklets += bridged;
+  }
   const int num_wearers = static_cast<int>(predicted.size());
   result.detection.assign(num_wearers, std::vector<int>(detections.size(), -1));
   for (int t = 0; t < static_cast<int>(tracklets.size()); ++t) {

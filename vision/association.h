@@ -16,6 +16,11 @@
 // the wearer is predicted out of view costs out_of_view_cost. Random directions cost 0.5 on
 // average; a correct wearer costs about (limb angle error) / π.
 //
+// Position consistency (docs/association.md): each fit's translation, as a world offset from
+// the wearer's predicted trajectory, must stay nearly constant within a tracklet (a term added
+// to its cost) and from one of the wearer's tracklets to the next (a penalty in the objective).
+// A bystander who moves like the wearer but elsewhere moves relative to it: its offset does not.
+//
 // Assignment: each tracklet to at most one wearer; no two tracklets of one wearer share a frame
 // (their spans [first, last] must not overlap); a tracklet whose cost is ≥ the wearer's threshold
 // stays unassigned (bystander). Objective: maximise Σ frames(t) × (max_cost_w − cost(t, w)) over
@@ -78,6 +83,17 @@ struct WearerFrame2D {
   Eigen::Matrix<double, kSmplNumJoints, 3> joints_in_cam =
       Eigen::Matrix<double, kSmplNumJoints, 3>::Zero();  // rows non-finite = unknown joint
   Eigen::Matrix3d camera_matrix = Eigen::Matrix3d::Identity();
+  // The rotation of cam_from_world (ProjectWearerFrame fills it): a camera-frame translation t
+  // of the fit is the world offset Rᵀ t, which position consistency compares across frames.
+  // Identity for a hand-made prediction: offsets are then compared in the camera frame.
+  Eigen::Matrix3d cam_from_world_rotation = Eigen::Matrix3d::Identity();
+  // World shift (m) from these joints to the wearer's own trajectory estimate at this frame
+  // (FootContactTrajectory − the joints' pelvis): the offset compared over time is
+  // o = Rᵀ t − trajectory_shift_in_world. Zero = the joints' own (SIP's) translation as is.
+  Eigen::Vector3d trajectory_shift_in_world = Eigen::Vector3d::Zero();
+  // False: nothing is known at this frame (no camera or no IMU pose there). The frame is then
+  // no evidence either way, not "out of view"; a tracklet through it keeps its detection there.
+  bool known = true;
   // Whether the wearer is predicted in view at all (any limb or joint visible) at the IMU-only
   // pose's own global translation (which SIP does not know well: see align_translation).
   bool InView() const;
@@ -133,6 +149,44 @@ struct AssociationOptions {
   // frame-weighted median cost of the tracklets pass 1 gave it; then the assignment is re-solved.
   double relative_max_cost = 2.5;       // multiple of the wearer's own typical cost
   double min_adaptive_max_cost = 0.05;  // floor of the adaptive threshold (0.05 = 9°)
+  // Position consistency (docs/association.md, "Position consistency"; needs align_translation
+  // and predictions with joints_in_cam). The offset o(f) = Rᵀ t − trajectory_shift of a
+  // (detection, wearer) fit is the world shift that puts the wearer's predicted trajectory onto
+  // the detection. For the wearer's own detections it is nearly constant (the trajectory's
+  // unknown origin, plus slow drift); for anyone else it moves with their relative motion.
+  //   within a tracklet: cost += translation_weight × (quantile over its frames of
+  //     clamp((r − offset_tolerance_m − drift) / offset_scale_m, 0, 1)), r = the distance of
+  //     o(f) from the tracklet's median offset (the part along the camera axis divided by
+  //     offset_depth_ratio), drift = offset_drift_mps × |time from the median frame|;
+  //   between consecutive tracklets of one wearer: the same clamp of the jump from the end
+  //     offset of one to the start offset of the next (drift over the gap), times
+  //     continuity_weight × the smaller of the two gains, is subtracted from the objective
+  //     (with weight 2, a jump of half the scale cancels what the smaller tracklet adds).
+  double translation_weight = 1.0;   // weight of the within-tracklet term (0 = off)
+  double continuity_weight = 2.0;    // weight of the between-tracklet term (0 = off)
+  double offset_tolerance_m = 0.1;   // offset change free of cost: fit noise (m)
+  double offset_scale_m = 0.3;       // excess offset change at which a term reaches 1 (m)
+  double offset_depth_ratio = 3.0;   // changes along the camera axis count 1/this (depth noise)
+  double offset_drift_mps = 0.2;     // allowed drift of the wearer's trajectory estimate (m/s)
+  int offset_end_frames = 5;         // fitted frames whose median is a tracklet's start/end offset
+  double frame_rate_hz = 30.0;       // video frame rate (Hz): frame gaps → seconds for the drift
+  // Gap filling (pass 3, docs/association.md, "Gap filling"): a wearer's short fragments, which
+  // the tracker splits off where people cross and which a partial occlusion makes costly, are
+  // given to the wearer by position. An unassigned tracklet of ≤ bridge_max_frames frames goes
+  // to wearer w when
+  //   - it fits between w's tracklets (no span overlap), one of them ≤ bridge_max_gap_frames
+  //     away (the neighbours);
+  //   - its limb cost, if it has one, is below the fixed max_cost and below every other
+  //     wearer's cost for it;
+  //   - its position agrees with the neighbours: its translation fit's OffsetJumpCost to each
+  //     is ≤ bridge_max_jump_cost, or (no fit: too few keypoints; or a noisy one) the wearer
+  //     placed at the neighbours' offset reprojects within bridge_max_px of the detection's
+  //     keypoints in every frame.
+  // A tracklet two wearers could take, or overlapping fragments of one wearer, stay unassigned.
+  int bridge_max_frames = 15;     // longest fragment filled (0 = no gap filling)
+  int bridge_max_gap_frames = 3;  // frames between the fragment and the wearer's tracklet
+  double bridge_max_jump_cost = 0.25;  // in [0, 1]: 0.25 = 0.075 m beyond the allowance (a fit)
+  double bridge_max_px = 20.0;    // confidence-weighted mean keypoint distance, px (no fit)
   bool Check() const;
 };
 
@@ -144,7 +198,26 @@ struct AssociationSummary {
   double objective = 0.0;                  // final pass, after the exchange
   int num_exchange_rounds = 0;             // coordinate-ascent sweeps, all starts and passes
   std::vector<double> max_cost_of_wearer;  // thresholds used in the final pass
+  int num_bridged_tracklets = 0;           // of num_assigned_tracklets, by gap filling (pass 3)
   std::string BriefReport() const;
+};
+
+// Where a (tracklet, wearer) pair puts the wearer, from the per-frame translation fits.
+struct TrackletOffset {
+  int num_fits = 0;                      // frames with a translation fit; 0 = no position evidence
+  int first_frame = 0, last_frame = 0;   // first and last fitted frame
+  Eigen::Vector3d first_in_world = Eigen::Vector3d::Zero();  // median offset of the first
+  Eigen::Vector3d last_in_world = Eigen::Vector3d::Zero();   // / last offset_end_frames fits (m)
+  Eigen::Vector3d first_view_axis = Eigen::Vector3d::UnitZ();  // camera optical axis in world at
+  Eigen::Vector3d last_view_axis = Eigen::Vector3d::UnitZ();   // first_frame / last_frame
+  double consistency = 0.0;  // the within-tracklet term in [0, 1] (before translation_weight)
+  bool valid() const { return num_fits > 0; }
+};
+
+// Costs and offsets per (tracklet, wearer).
+struct TrackletEvidence {
+  Eigen::MatrixXd cost;                             // tracklets × wearers, +inf = no evidence
+  std::vector<std::vector<TrackletOffset>> offset;  // [tracklet][wearer]
 };
 
 struct AssociationResult {
@@ -166,7 +239,43 @@ double DetectionWearerCost(const DetectionKeypoints& detection, const WearerFram
 bool AlignWearerToDetection(const DetectionKeypoints& detection, const WearerFrame2D& wearer,
                             const AssociationOptions& options, Eigen::Vector3d* t_in_cam);
 
-// Costs per (tracklet, wearer). predicted[w][f] for every wearer and every frame.
+// The within-tracklet position term in [0, 1] of offsets o_i (m, world) seen along camera axes
+// view_axis_i (unit, world) at times time_s_i (s): the options.tracklet_cost_quantile of
+// clamp((r_i − offset_tolerance_m − offset_drift_mps × |time_s_i − median time|) /
+// offset_scale_m, 0, 1), r_i = |o_i − median offset| with the component along view_axis_i
+// divided by offset_depth_ratio (the median offset is per coordinate). 0 for ≤ 1 offset.
+double OffsetConsistencyCost(const std::vector<Eigen::Vector3d>& offsets,
+                             const std::vector<Eigen::Vector3d>& view_axes,
+                             const std::vector<double>& time_s,
+                             const AssociationOptions& options = {});
+
+// The between-tracklet term in [0, 1] for `after` following `before` in one wearer's chain:
+// clamp((r − offset_tolerance_m − offset_drift_mps × gap) / offset_scale_m, 0, 1), r = the
+// jump from before.last_in_world to after.first_in_world (component along after's
+// first_view_axis / offset_depth_ratio), gap = (after.first_frame − before.last_frame) /
+// frame_rate_hz. 0 when either has no fit.
+double OffsetJumpCost(const TrackletOffset& before, const TrackletOffset& after,
+                      const AssociationOptions& options = {});
+
+// The wearer's own pelvis trajectory (world, m) from its joints alone, by foot contact: between
+// frames the pelvis moves horizontally by the change of (pelvis − stance foot), the stance
+// foot being the lower of the two (SMPL foot joints, y up; it changes only when the other foot
+// is lower by more than stance_hysteresis_m); vertically it follows the joints' pelvis. SIP's
+// own translation barely follows a walk (docs/association.md, "Position consistency"); this
+// follows it to ~10 %. Across invalid frames (valid[f] false) the joints' own translation is
+// used. Starts at the first valid frame's pelvis; invalid frames get NaN.
+std::vector<Eigen::Vector3d> FootContactTrajectory(
+    const std::vector<Eigen::Matrix<double, kSmplNumJoints, 3>>& joints_in_world,
+    const std::vector<bool>& valid, double stance_hysteresis_m = 0.02);
+
+// Costs (limb term + position consistency) and offsets per (tracklet, wearer).
+// predicted[w][f] for every wearer and every frame.
+TrackletEvidence TrackletWearerEvidence(const DetectionSequence& detections,
+                                        const std::vector<Tracklet>& tracklets,
+                                        const std::vector<std::vector<WearerFrame2D>>& predicted,
+                                        const AssociationOptions& options = {});
+
+// Costs per (tracklet, wearer): TrackletWearerEvidence(...).cost.
 Eigen::MatrixXd TrackletWearerCosts(const DetectionSequence& detections,
                                     const std::vector<Tracklet>& tracklets,
                                     const std::vector<std::vector<WearerFrame2D>>& predicted,
@@ -178,9 +287,21 @@ std::vector<int> AssignTracklets(const std::vector<Tracklet>& tracklets,
                                  const Eigen::MatrixXd& cost, const AssociationOptions& options,
                                  AssociationSummary* summary = nullptr);
 
+// The same with position continuity: the objective also subtracts, for every pair of
+// consecutive tracklets of one wearer, continuity_weight × OffsetJumpCost × the smaller of the
+// two tracklets' gains.
+std::vector<int> AssignTracklets(const std::vector<Tracklet>& tracklets,
+                                 const TrackletEvidence& evidence,
+                                 const AssociationOptions& options,
+                                 AssociationSummary* summary = nullptr);
+
 // The objective value of an assignment with the fixed threshold options.max_cost (see the
-// header comment); for tests.
+// header comment); for tests. The second form includes the continuity penalties.
 double AssignmentObjective(const std::vector<Tracklet>& tracklets, const Eigen::MatrixXd& cost,
+                           const std::vector<int>& wearer_of_tracklet,
+                           const AssociationOptions& options);
+double AssignmentObjective(const std::vector<Tracklet>& tracklets,
+                           const TrackletEvidence& evidence,
                            const std::vector<int>& wearer_of_tracklet,
                            const AssociationOptions& options);
 

@@ -138,13 +138,8 @@ std::vector<std::vector<int>> TruthDetections(const SynthCapture& synth) {
 // get its own detection, and no frame gets a detection that is not the wearer's own (so
 // bystanders are never assigned).
 void ExpectCorrect(const SynthCapture& synth, const AssociationFile& file,
-                   double min_fraction = 0.99, const std::vector<bool>& camera_valid = {}) {
-  std::vector<std::vector<int>> truth = TruthDetections(synth);
-  for (auto& t : truth) {
-    for (size_t f = 0; f < camera_valid.size(); ++f) {
-      if (!camera_valid[f]) t[f] = -1;
-    }
-  }
+                   double min_fraction = 0.99) {
+  const std::vector<std::vector<int>> truth = TruthDetections(synth);
   ASSERT_EQ(file.wearers.size(), synth.persons.size());
   for (size_t w = 0; w < file.wearers.size(); ++w) {
     int visible = 0, own = 0, wrong = 0;
@@ -242,15 +237,26 @@ TEST(AssociateStageTest, InvalidCameraFrames) {
   const AssociateStageOutput all = AssociateDetections(
       synth.detections, synth.options.keypoint_format, StandInWearers(synth, 5), camera, {});
   ExpectCorrect(synth, all.association, 0.97);
-  // Frames with an invalid camera get no association; the others stay correct.
+  // Frames with an invalid camera are no evidence, but the wearers' tracklets run through
+  // them: they keep their own detections there, and the whole capture stays correct.
   for (int f = 10; f < 15; ++f) camera.valid[f] = false;
   const AssociateStageOutput some = AssociateDetections(
       synth.detections, synth.options.keypoint_format, StandInWearers(synth, 5), camera, {});
   EXPECT_EQ(some.summary.num_invalid_camera_frames, 5);
+  int carried = 0;
   for (const WearerAssociation& a : some.association.wearers) {
-    for (int f = 10; f < 15; ++f) EXPECT_EQ(a.detection[f], -1);
+    for (int f = 10; f < 15; ++f) carried += a.detection[f] >= 0;
   }
-  ExpectCorrect(synth, some.association, 0.97, camera.valid);
+  EXPECT_GE(carried, 8);  // of 2 × 5
+  ExpectCorrect(synth, some.association, 0.97);
+  // A camera invalid everywhere gives no evidence at all: nothing is assigned.
+  std::fill(camera.valid.begin(), camera.valid.end(), false);
+  const AssociateStageOutput none = AssociateDetections(
+      synth.detections, synth.options.keypoint_format, StandInWearers(synth, 5), camera, {});
+  for (const WearerAssociation& a : none.association.wearers) {
+    EXPECT_EQ(std::count(a.detection.begin(), a.detection.end(), -1),
+              static_cast<long>(a.detection.size()));
+  }
   // Mismatched frame counts are input errors.
   camera.valid.pop_back();
   EXPECT_THROW(AssociateDetections(synth.detections, synth.options.keypoint_format,

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -369,19 +370,35 @@ TEST(AssociationTest, SyntheticCaptureTwoWearersTwoBystanders) {
       }
     }
     EXPECT_GE(summary.objective, summary.greedy_objective);
-    // The scenario needs the adaptive threshold: with the fixed one alone, bystander 2 (seen only
-    // while wearer 0 is hidden, posing vaguely like everyone else) would fill wearer 0's gap.
+    // Without position consistency the scenario needs the adaptive threshold: with the fixed one
+    // alone, bystander 2 (seen only while wearer 0 is hidden, posing vaguely like everyone else)
+    // would fill wearer 0's gap. Position consistency alone also keeps it out: it stands 3 m
+    // behind where wearer 0's own tracklets put wearer 0.
     if (seed == 2018u) {
+      const auto bystander_frames_of_wearer0 = [&](const AssociationOptions& o) {
+        const AssociationResult r = AssociateTracklets(c.detections, tracklets, c.predicted, o);
+        int n = 0;
+        for (int f = 0; f < num_frames; ++f) {
+          const int got = r.detection[0][f];
+          n += got >= 0 && c.person_of_detection[f][got] >= 2;
+        }
+        return n;
+      };
       AssociationOptions fixed;
       fixed.relative_max_cost = 0.0;
-      const AssociationResult loose =
-          AssociateTracklets(c.detections, tracklets, c.predicted, fixed);
-      int bystander_frames = 0;
-      for (int f = 0; f < num_frames; ++f) {
-        const int got = loose.detection[0][f];
-        bystander_frames += got >= 0 && c.person_of_detection[f][got] >= 2;
-      }
-      EXPECT_GT(bystander_frames, 0);
+      EXPECT_EQ(bystander_frames_of_wearer0(fixed), 0);
+      // It is the continuity between tracklets that does it: bystander 2 barely moves during
+      // its 20 frames (consistent within its tracklet), but sits metres from where wearer 0's
+      // tracklets before and after put wearer 0.
+      AssociationOptions no_continuity = fixed;
+      no_continuity.continuity_weight = 0.0;
+      EXPECT_GT(bystander_frames_of_wearer0(no_continuity), 0);
+      AssociationOptions no_within = fixed;
+      no_within.translation_weight = 0.0;
+      EXPECT_EQ(bystander_frames_of_wearer0(no_within), 0);
+      fixed.translation_weight = 0.0;
+      fixed.continuity_weight = 0.0;
+      EXPECT_GT(bystander_frames_of_wearer0(fixed), 0);
     }
   }
 }
@@ -461,6 +478,398 @@ TEST(AssociationTest, EdgeCases) {
   EXPECT_EQ(away.detection[0], std::vector<int>{-1});
   // Mismatched frame counts are a programmer error.
   EXPECT_THROW(AssociateTracklets(DetectionSequence(2), {}, c.predicted), Error);
+}
+
+// ---- Position consistency ------------------------------------------------------------------
+
+TEST(AssociationTest, OffsetConsistencyCostByHand) {
+  AssociationOptions o;  // tolerance 0.1 m, scale 0.3 m, depth ratio 3, drift 0.2 m/s, median
+  const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
+  // One offset, or all equal: no spread, no cost.
+  EXPECT_EQ(OffsetConsistencyCost({{1, 2, 3}}, {z}, {0.0}, o), 0.0);
+  EXPECT_EQ(OffsetConsistencyCost({{1, 2, 3}, {1, 2, 3}, {1, 2, 3}}, {z, z, z}, {0, 0, 0}, o), 0.0);
+  // Three offsets at one time, sideways (across the camera axis) at x = 0, 0.4, 1.0: median
+  // offset x = 0.4; r = 0.4, 0, 0.6 → terms clamp((r − 0.1) / 0.3) = 1, 0, 1 → median 1.
+  EXPECT_NEAR(OffsetConsistencyCost({{0, 0, 0}, {0.4, 0, 0}, {1.0, 0, 0}}, {z, z, z}, {0, 0, 0}, o),
+              1.0, 1e-12);
+  // x = 0, 0.25, 0.5: r = 0.25, 0, 0.25 → terms 0.5, 0, 0.5 → median 0.5; the mean 1/3.
+  const std::vector<Eigen::Vector3d> side = {{0, 0, 0}, {0.25, 0, 0}, {0.5, 0, 0}};
+  EXPECT_NEAR(OffsetConsistencyCost(side, {z, z, z}, {0, 0, 0}, o), 0.5, 1e-12);
+  AssociationOptions mean = o;
+  mean.tracklet_cost_quantile = -1.0;
+  EXPECT_NEAR(OffsetConsistencyCost(side, {z, z, z}, {0, 0, 0}, mean), 1.0 / 3.0, 1e-12);
+  // The same spread along the camera axis counts a third: r = 0.25 / 3 < 0.1 → 0.
+  const std::vector<Eigen::Vector3d> depth = {{0, 0, 0}, {0, 0, 0.25}, {0, 0, 0.5}};
+  EXPECT_EQ(OffsetConsistencyCost(depth, {z, z, z}, {0, 0, 0}, o), 0.0);
+  // Seen along x instead, that spread is along the axis too: 0; the sideways one is not.
+  const Eigen::Vector3d x = Eigen::Vector3d::UnitX();
+  EXPECT_EQ(OffsetConsistencyCost(side, {x, x, x}, {0, 0, 0}, o), 0.0);
+  EXPECT_NEAR(OffsetConsistencyCost(depth, {x, x, x}, {0, 0, 0}, o), 0.5, 1e-12);
+  // Drift: at times −0.5, 0, 0.5 s from the median the allowance is 0.1 + 0.2 × 0.5 = 0.2 m:
+  // terms (0.25 − 0.2) / 0.3 = 1/6, 0, 1/6 → median 1/6.
+  EXPECT_NEAR(OffsetConsistencyCost(side, {z, z, z}, {1.0, 1.5, 2.0}, o), 1.0 / 6.0, 1e-12);
+  EXPECT_THROW(OffsetConsistencyCost(side, {z}, {0, 0, 0}, o), Error);
+}
+
+TEST(AssociationTest, OffsetJumpCostByHand) {
+  AssociationOptions o;
+  o.frame_rate_hz = 10.0;
+  TrackletOffset a, b;
+  a.num_fits = b.num_fits = 5;
+  a.last_frame = 10;
+  b.first_frame = 15;  // gap 0.5 s: allowance 0.1 + 0.2 × 0.5 = 0.2 m
+  a.last_in_world = {1.0, 0.0, 2.0};
+  b.first_in_world = {1.35, 0.0, 2.0};  // 0.35 m sideways (camera axis z): (0.35 − 0.2) / 0.3
+  EXPECT_NEAR(OffsetJumpCost(a, b, o), 0.5, 1e-12);
+  b.first_in_world = {1.0, 0.0, 2.45};  // 0.45 m along the axis counts 0.15: below 0.2
+  EXPECT_EQ(OffsetJumpCost(a, b, o), 0.0);
+  b.first_in_world = {3.0, 0.0, 2.0};  // far: saturates at 1
+  EXPECT_EQ(OffsetJumpCost(a, b, o), 1.0);
+  b.first_frame = 115;  // 10.5 s later a 2 m jump is within the drift allowance (2.2 m)
+  EXPECT_EQ(OffsetJumpCost(a, b, o), 0.0);
+  b.num_fits = 0;  // no fit: no evidence
+  b.first_frame = 15;
+  EXPECT_EQ(OffsetJumpCost(a, b, o), 0.0);
+}
+
+TEST(AssociationTest, FootContactTrajectoryFollowsAWalkThatTheJointsDoNotFollow) {
+  // A walk along +x at 1 m/s sampled at 10 Hz; steps of 0.5 s. The stance foot stays on the
+  // ground (y = 0) while the swing foot moves at 2 m/s, 0.1 m up. The "SIP" joints keep the
+  // pelvis at x = 0: their feet slide backwards instead (a translation that does not follow).
+  const int n = 21;
+  std::vector<Joints3> joints(n);
+  std::vector<double> true_x(n);
+  for (int f = 0; f < n; ++f) {
+    const double t = f / 10.0;
+    const double pelvis_x = t;
+    const int step = static_cast<int>(std::floor(t / 0.5 + 1e-9));
+    const double ts = t - 0.5 * step;  // time into the step
+    // Step k: foot (k % 2 == 0 ? right : left) is on the ground at 0.5 k + 0.25.
+    const double stance_x = 0.5 * step + 0.25;
+    const double swing_x = stance_x - 0.5 + 2.0 * ts;  // from the last stance to the next
+    const bool right_stance = step % 2 == 0;
+    Joints3 j = Joints3::Zero();
+    j.row(kPelvis) << 0.0, 0.9, 0.0;
+    const double lift = ts > 1e-9 ? 0.1 : 0.0;  // both feet down at the switch
+    const double stance_z = right_stance ? -0.1 : 0.1;  // the left foot is at +z
+    j.row(right_stance ? kRightFoot : kLeftFoot) << stance_x - pelvis_x, 0.0, stance_z;
+    j.row(right_stance ? kLeftFoot : kRightFoot) << swing_x - pelvis_x, lift, -stance_z;
+    joints[f] = j;
+    true_x[f] = pelvis_x;
+  }
+  const std::vector<Eigen::Vector3d> traj = FootContactTrajectory(joints, std::vector<bool>(n, true));
+  ASSERT_EQ(traj.size(), static_cast<size_t>(n));
+  for (int f = 0; f < n; ++f) {
+    EXPECT_NEAR(traj[f].x(), true_x[f], 1e-9) << "frame " << f;
+    EXPECT_NEAR(traj[f].y(), 0.9, 1e-12);
+    EXPECT_NEAR(traj[f].z(), 0.0, 1e-12);
+  }
+  // An invalid frame is NaN; across it the joints' own translation is used (here: none), so
+  // the trajectory loses the 0.2 m walked over the gap of two frame steps.
+  std::vector<bool> valid(n, true);
+  valid[5] = false;
+  const std::vector<Eigen::Vector3d> gap = FootContactTrajectory(joints, valid);
+  EXPECT_TRUE(std::isnan(gap[5].x()));
+  EXPECT_NEAR(gap[4].x(), 0.4, 1e-9);
+  EXPECT_NEAR(gap[6].x(), 0.4, 1e-9);
+  EXPECT_NEAR(gap[20].x(), 2.0 - 0.2, 1e-9);
+  // Standing still with both feet down, noise-free: stays put.
+  std::vector<Joints3> still(5, joints[0]);
+  still[0].row(kLeftFoot) << -0.1, 0.0, 0.0;
+  still[0].row(kRightFoot) << 0.1, 0.0, 0.0;
+  for (auto& j : still) j = still[0];
+  for (const Eigen::Vector3d& p : FootContactTrajectory(still, std::vector<bool>(5, true))) {
+    EXPECT_NEAR((p - Eigen::Vector3d(0, 0.9, 0)).norm(), 0.0, 1e-12);
+  }
+}
+
+// Brute force over all assignments, with the continuity penalties.
+double BestObjectiveWithContinuity(const std::vector<Tracklet>& tracklets,
+                                   const TrackletEvidence& evidence,
+                                   const AssociationOptions& options, std::vector<int>* owner,
+                                   int t) {
+  if (t == static_cast<int>(tracklets.size())) {
+    return AssignmentObjective(tracklets, evidence, *owner, options);
+  }
+  double best = -kInf;
+  for (int w = -1; w < evidence.cost.cols(); ++w) {
+    if (w >= 0) {
+      if (!(evidence.cost(t, w) < options.max_cost)) continue;
+      bool clash = false;
+      for (int o = 0; o < t; ++o) {
+        clash = clash ||
+                ((*owner)[o] == w && !(tracklets[o].last_frame() < tracklets[t].first_frame() ||
+                                       tracklets[t].last_frame() < tracklets[o].first_frame()));
+      }
+      if (clash) continue;
+    }
+    (*owner)[t] = w;
+    best = std::max(best, BestObjectiveWithContinuity(tracklets, evidence, options, owner, t + 1));
+  }
+  (*owner)[t] = -1;
+  return best;
+}
+
+TEST(AssociationTest, AssignmentWithContinuityAgainstBruteForce) {
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> start(0, 30), length(1, 12);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  AssociationOptions options;
+  options.relative_max_cost = 0.0;
+  options.frame_rate_hz = 10.0;
+  int optimal = 0, trials = 0, penalised = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const int num_wearers = 1 + trial % 2;
+    const int num_tracklets = 1 + trial % 8;
+    std::vector<Tracklet> tracklets(num_tracklets);
+    for (Tracklet& tr : tracklets) {
+      const int s = start(rng), n = length(rng);
+      for (int f = s; f < s + n; ++f) {
+        tr.frames.push_back(f);
+        tr.detections.push_back(0);
+      }
+    }
+    TrackletEvidence evidence;
+    evidence.cost.resize(num_tracklets, num_wearers);
+    evidence.offset.assign(num_tracklets, std::vector<TrackletOffset>(num_wearers));
+    for (int t = 0; t < num_tracklets; ++t) {
+      for (int w = 0; w < num_wearers; ++w) {
+        evidence.cost(t, w) = unit(rng) < 0.1 ? kInf : 0.2 * unit(rng);
+        TrackletOffset& o = evidence.offset[t][w];
+        o.num_fits = unit(rng) < 0.1 ? 0 : tracklets[t].size();
+        o.first_frame = tracklets[t].first_frame();
+        o.last_frame = tracklets[t].last_frame();
+        // Two places 1 m apart (a wearer and a lookalike), with a little noise.
+        const double x = unit(rng) < 0.5 ? 0.0 : 1.0;
+        o.first_in_world = {x + 0.1 * unit(rng), 0.0, 0.0};
+        o.last_in_world = {x + 0.1 * unit(rng), 0.0, 0.0};
+      }
+    }
+    AssociationSummary summary;
+    const std::vector<int> owner = AssignTracklets(tracklets, evidence, options, &summary);
+    ExpectFeasible(tracklets, evidence.cost, owner, options);
+    std::vector<int> scratch(num_tracklets, -1);
+    const double best = BestObjectiveWithContinuity(tracklets, evidence, options, &scratch, 0);
+    const double got = AssignmentObjective(tracklets, evidence, owner, options);
+    penalised += got < AssignmentObjective(tracklets, evidence.cost, owner, options) - 1e-9;
+    EXPECT_NEAR(got, summary.objective, 1e-9);
+    EXPECT_GE(got, summary.greedy_objective - 1e-9);
+    EXPECT_LE(got, best + 1e-9);
+    if (num_wearers == 1) {
+      EXPECT_NEAR(got, best, 1e-9) << "one wearer: the DP with transitions is exact";
+    }
+    ++trials;
+    optimal += got >= best - 1e-9;
+  }
+  EXPECT_GE(optimal, 0.95 * trials) << optimal << " of " << trials << " optimal";
+  EXPECT_GT(penalised, 0);  // some chosen chains do pay for a jump: the term is exercised
+}
+
+// A wearer walking sideways and a bystander doing exactly the same limb motion nearby, walking
+// another way (towards the camera), both seen by a static camera. The wearer is occluded twice,
+// so its own detections form three tracklets, while the lookalike's form one long one: on limb
+// directions alone the lookalike fits as well and covers more frames.
+struct LookalikeScene {
+  DetectionSequence detections;
+  std::vector<std::vector<int>> person_of_detection;  // 0 = wearer, 1 = lookalike
+  std::vector<std::vector<WearerFrame2D>> predicted;   // one wearer
+};
+
+LookalikeScene MakeLookalikeScene(uint32_t seed) {
+  const int n = 60;  // 2 s at 30 Hz
+  std::mt19937 rng(seed);
+  const Person3D wearer = MakePerson(&rng, n, {-1.0, 0.0, 6.0}, {1.0, 0.0, 6.0});
+  std::vector<Joints3> lookalike(n);
+  for (int f = 0; f < n; ++f) {
+    const double s = static_cast<double>(f) / (n - 1);
+    const Eigen::RowVector3d pelvis(-1.6, 0.0, 7.0 - 2.0 * s);  // 1 m/s towards the camera
+    lookalike[f] = wearer.joints[f].rowwise() - wearer.joints[f].row(kPelvis);
+    lookalike[f].rowwise() += pelvis;
+  }
+  Eigen::Matrix3d k;
+  k << 1000, 0, kWidth / 2.0, 0, 1000, kHeight / 2.0, 0, 0, 1;
+  const Eigen::Matrix4d cam_from_world = Eigen::Matrix4d::Identity();
+  std::normal_distribution<double> pixel_noise(0.0, 1.5), joint_noise(0.0, 0.02);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  ProjectionOptions projection;
+  projection.image_width = kWidth;
+  projection.image_height = kHeight;
+  LookalikeScene scene;
+  scene.detections.resize(n);
+  scene.person_of_detection.resize(n);
+  scene.predicted.assign(1, {});
+  const Eigen::RowVector3d translation_error(0.4, 0.1, 0.3);  // the IMU-only pose's, constant
+  for (int f = 0; f < n; ++f) {
+    for (int p = 0; p < 2; ++p) {
+      if (p == 0 && ((f >= 18 && f < 22) || (f >= 38 && f < 42))) continue;  // occluded
+      const Joints3& joints = p == 0 ? wearer.joints[f] : lookalike[f];
+      DetectionKeypoints d(kSmplNumJoints, 3);
+      for (int j = 0; j < kSmplNumJoints; ++j) {
+        const Eigen::Vector3d h = k * (joints.row(j).transpose() / joints(j, 2));
+        d.row(j) << h.x() + pixel_noise(rng), h.y() + pixel_noise(rng), 0.4 + 0.6 * unit(rng);
+        if (unit(rng) < 0.1) d.row(j).setZero();
+      }
+      scene.detections[f].push_back(d);
+      scene.person_of_detection[f].push_back(p);
+    }
+    Joints3 sip = wearer.joints[f].rowwise() + translation_error;
+    for (int j = 0; j < kSmplNumJoints; ++j) {
+      sip.row(j) += Eigen::RowVector3d(joint_noise(rng), joint_noise(rng), joint_noise(rng));
+    }
+    scene.predicted[0].push_back(ProjectWearerFrame(sip, k, cam_from_world, projection));
+  }
+  return scene;
+}
+
+TEST(AssociationTest, LookalikeBystanderWalkingTheSameMotionNearby) {
+  for (uint32_t seed : {1u, 2u, 3u}) {
+    SCOPED_TRACE(::testing::Message() << "seed " << seed);
+    const LookalikeScene scene = MakeLookalikeScene(seed);
+    const std::vector<Tracklet> tracklets = BuildTracklets(scene.detections);
+    int wearer_tracklets = 0;
+    for (const Tracklet& t : tracklets) {
+      wearer_tracklets += scene.person_of_detection[t.first_frame()][t.detections[0]] == 0;
+    }
+    ASSERT_EQ(wearer_tracklets, 3);  // the two occlusions split the wearer
+    const auto score = [&](const AssociationOptions& o, int* own, int* wrong) {
+      const AssociationResult r = AssociateTracklets(scene.detections, tracklets, scene.predicted, o);
+      *own = *wrong = 0;
+      for (int f = 0; f < static_cast<int>(scene.detections.size()); ++f) {
+        const int got = r.detection[0][f];
+        if (got < 0) continue;
+        (scene.person_of_detection[f][got] == 0 ? *own : *wrong)++;
+      }
+    };
+    int own = 0, wrong = 0;
+    // Limb directions alone: the lookalike wins (the failure this test reproduces).
+    AssociationOptions limbs_only;
+    limbs_only.translation_weight = 0.0;
+    limbs_only.continuity_weight = 0.0;
+    score(limbs_only, &own, &wrong);
+    EXPECT_GT(wrong, 30) << own << " own";
+    // With position consistency (the defaults): all 52 visible frames are the wearer's own.
+    score(AssociationOptions(), &own, &wrong);
+    EXPECT_EQ(own, 52);
+    EXPECT_EQ(wrong, 0);
+    // The within-tracklet term alone is enough here: the lookalike's offset moves by 2 m within
+    // its tracklet. (Continuity alone is not: the lookalike's single tracklet has no
+    // neighbour to jump from.)
+    AssociationOptions within;
+    within.continuity_weight = 0.0;
+    score(within, &own, &wrong);
+    EXPECT_EQ(own, 52);
+    EXPECT_EQ(wrong, 0);
+  }
+}
+
+TEST(AssociationTest, GapFillingGivesShortFragmentsToTheWearerByPosition) {
+  // One wearer walking sideways at 6 m, split by hand into long tracklets and two fragments the
+  // limb cost cannot judge: frames 20–21 keep 3 keypoints (no translation fit: the reprojection
+  // test), frames 40–42 keep 5 keypoints that form no limb (a fit, no limb cost: the jump test).
+  // The wearer is occluded in frames 30–33, where a bystander with the same motion 1.5 m to its
+  // side is seen, once whole and once with 3 keypoints: neither may fill the gap.
+  const int n = 60;
+  std::mt19937 rng(7);
+  const Person3D wearer = MakePerson(&rng, n, {-1.0, 0.0, 6.0}, {1.0, 0.0, 6.0});
+  Eigen::Matrix3d k;
+  k << 1000, 0, kWidth / 2.0, 0, 1000, kHeight / 2.0, 0, 0, 1;
+  const Eigen::Matrix4d cam_from_world = Eigen::Matrix4d::Identity();
+  std::normal_distribution<double> pixel_noise(0.0, 1.5), joint_noise(0.0, 0.02);
+  ProjectionOptions projection;
+  projection.image_width = kWidth;
+  projection.image_height = kHeight;
+  const auto detect = [&](const Joints3& joints, const std::vector<int>& keep) {
+    DetectionKeypoints d = DetectionKeypoints::Zero(kSmplNumJoints, 3);
+    for (int j = 0; j < kSmplNumJoints; ++j) {
+      if (!keep.empty() && std::find(keep.begin(), keep.end(), j) == keep.end()) continue;
+      const Eigen::Vector3d h = k * (joints.row(j).transpose() / joints(j, 2));
+      d.row(j) << h.x() + pixel_noise(rng), h.y() + pixel_noise(rng), 0.9;
+    }
+    return d;
+  };
+  const std::vector<int> three = {kLeftKnee, kLeftAnkle, kRightAnkle};
+  const std::vector<int> no_limb = {kPelvis, kLeftKnee, kLeftElbow, kRightWrist, kHead};
+  DetectionSequence detections(n);
+  std::vector<std::vector<int>> person(n);  // 0 wearer, 1 bystander
+  std::vector<std::vector<WearerFrame2D>> predicted(1);
+  std::vector<Tracklet> tracklets;
+  const auto track = [&tracklets](int first, int last, int detection) {
+    Tracklet t;
+    for (int f = first; f <= last; ++f) {
+      t.frames.push_back(f);
+      t.detections.push_back(detection);
+    }
+    tracklets.push_back(t);
+  };
+  for (int f = 0; f < n; ++f) {
+    if (f < 30 || f > 33) {
+      const bool partial = f == 20 || f == 21, no_limbs = f >= 40 && f <= 42;
+      detections[f].push_back(
+          detect(wearer.joints[f], partial ? three : no_limbs ? no_limb : std::vector<int>{}));
+      person[f].push_back(0);
+    } else {
+      Joints3 bystander = wearer.joints[f];
+      bystander.col(0).array() += 1.5;
+      detections[f].push_back(detect(bystander, {}));
+      detections[f].push_back(detect(bystander, three));
+      person[f].push_back(1);
+      person[f].push_back(1);
+    }
+    Joints3 sip = wearer.joints[f].rowwise() + Eigen::RowVector3d(0.4, 0.1, 0.3);
+    for (int j = 0; j < kSmplNumJoints; ++j) {
+      sip.row(j) += Eigen::RowVector3d(joint_noise(rng), joint_noise(rng), joint_noise(rng));
+    }
+    predicted[0].push_back(ProjectWearerFrame(sip, k, cam_from_world, projection));
+  }
+  track(0, 19, 0);
+  track(20, 21, 0);  // 3 keypoints
+  track(22, 29, 0);
+  track(30, 33, 0);  // the bystander, whole
+  track(30, 33, 1);  // the bystander, 3 keypoints
+  track(34, 39, 0);
+  track(40, 42, 0);  // no limb
+  track(43, 59, 0);
+
+  const auto score = [&](const AssociationOptions& o, int* own, int* wrong,
+                         AssociationSummary* summary) {
+    const AssociationResult r = AssociateTracklets(detections, tracklets, predicted, o, summary);
+    *own = *wrong = 0;
+    for (int f = 0; f < n; ++f) {
+      const int got = r.detection[0][f];
+      if (got >= 0) (person[f][got] == 0 ? *own : *wrong)++;
+    }
+    return r;
+  };
+  int own = 0, wrong = 0;
+  AssociationSummary summary;
+  AssociationOptions no_filling;
+  no_filling.bridge_max_frames = 0;
+  const AssociationResult before = score(no_filling, &own, &wrong, &summary);
+  // Neither fragment has a limb cost: without gap filling both stay unassigned.
+  EXPECT_TRUE(std::isinf(before.cost(1, 0)));
+  EXPECT_TRUE(std::isinf(before.cost(6, 0)));
+  EXPECT_EQ(own, 56 - 5);
+  EXPECT_EQ(wrong, 0);
+  EXPECT_EQ(summary.num_bridged_tracklets, 0);
+  // With it (the default): all 56 own frames, the bystander still kept out.
+  const AssociationResult after = score(AssociationOptions(), &own, &wrong, &summary);
+  EXPECT_EQ(own, 56);
+  EXPECT_EQ(wrong, 0);
+  EXPECT_EQ(summary.num_bridged_tracklets, 2) << summary.BriefReport();
+  EXPECT_EQ(after.wearer_of_tracklet[3], -1);
+  EXPECT_EQ(after.wearer_of_tracklet[4], -1);
+  // A tighter reprojection gate refuses the 3-keypoint fragment (its noise is 1.5 px plus the
+  // SIP joints' 2 cm ≈ 3 px): only the jump-tested one is filled.
+  AssociationOptions tight;
+  tight.bridge_max_px = 0.5;
+  score(tight, &own, &wrong, &summary);
+  EXPECT_EQ(own, 56 - 2);
+  EXPECT_EQ(summary.num_bridged_tracklets, 1);
+  // Fragments longer than bridge_max_frames are left to the assignment.
+  AssociationOptions shorter;
+  shorter.bridge_max_frames = 1;  // both fragments are longer
+  score(shorter, &own, &wrong, &summary);
+  EXPECT_EQ(own, 56 - 5);
 }
 
 }  // namespace
