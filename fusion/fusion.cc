@@ -16,6 +16,7 @@
 #include "fusion/camera_terms.h"
 #include "fusion/reprojection_cost.h"
 #include "fusion/state_frames.h"
+#include "inertial/banded_lm.h"
 #include "inertial/body_kinematics.h"
 #include "inertial/rotation_manifold.h"
 #include "inertial/sip_terms.h"
@@ -163,8 +164,8 @@ bool FusionOptions::Check(std::string* problem) const {
 }
 
 std::string FusionSummary::BriefReport() const {
-  std::string s = StrCat("fusion: ", iterations, " iterations, cost ", initial_cost, " -> ",
-                         final_cost, ", ", solve_s, " s");
+  std::string s = StrCat("fusion: ", iterations, " iterations (", solver, "), cost ", initial_cost,
+                         " -> ", final_cost, ", ", solve_s, " s");
   for (const auto& p : persons) {
     s += StrCat("; ", p.id, ": 2D RMS ", p.reprojection_rms_px_initial, " -> ",
                 p.reprojection_rms_px, " px");
@@ -265,15 +266,22 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
   }
   const bool estimate_rotation = camera.link != CameraLink::kWorld;
   const bool estimate_scale = camera.link == CameraLink::kSimilarity;
-  summary.alignment = AlignCameraToBodies(observations, P, camera.cam_from_traj, camera.valid,
-                                          camera.camera.camera_matrix, camera.camera.distortion,
-                                          estimate_rotation, estimate_scale, camera.video_rate_hz,
-                                          options.alignment);
+  if (camera.traj_from_world) {  // warm start: the states are already aligned
+    summary.alignment.ok = true;
+    summary.alignment.traj_from_world = *camera.traj_from_world;
+    summary.alignment.person_observations.assign(P, 0);
+  } else {
+    summary.alignment = AlignCameraToBodies(observations, P, camera.cam_from_traj, camera.valid,
+                                            camera.camera.camera_matrix, camera.camera.distortion,
+                                            estimate_rotation, estimate_scale, camera.video_rate_hz,
+                                            options.alignment);
+  }
   if (!summary.alignment.ok) {
     throw Error(StrCat("fusion: cannot link the camera to the IMU wearers: ",
                        summary.alignment.reason));
   }
-  Progress::Message("fusion", summary.alignment.BriefReport(), quiet);
+  Progress::Message("fusion", camera.traj_from_world ? std::string("warm start: no alignment")
+                                                     : summary.alignment.BriefReport(), quiet);
   // Offsets per video frame → per state frame: linear in state time between the state frames
   // that video frames map to, held before the first and after the last.
   for (int p = 0; p < P; ++p) {
@@ -364,6 +372,10 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
                       &problem);
     AddTranslationSmoothnessTerms(person.measurements.rate_hz, options.velocity_sigma_mps, state,
                                   &problem);
+    if (options.pose_acceleration_sigma_radps2 > 0.0) {
+      AddPoseAccelerationTerms(*person.setup, person.measurements.rate_hz,
+                               options.pose_acceleration_sigma_radps2, state, &problem);
+    }
     if (drift) {
       AddHeadingDriftTerms(options.heading_smoothness_deg * kDeg, options.heading_prior_deg * kDeg,
                            drift, &problem);
@@ -487,6 +499,32 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
                                      problem.NumParameterBlocks(), " parameter blocks; solving"),
                     quiet);
 
+  // The banded solver when the problem has its layout: each person's frames a chain, the
+  // 7-block the border (cameras held, no heading knots).
+  BandedLayout layout;
+  for (int p = 0; p < P; ++p) {
+    BodySequence* state = &out.states[p];
+    layout.chains.emplace_back(state->num_frames);
+    for (int t = 0; t < state->num_frames; ++t) {
+      for (int j : persons[p].setup->ActiveJoints()) layout.chains[p][t].push_back(state->joint_at(t, j));
+      layout.chains[p][t].push_back(state->trans_at(t));
+    }
+  }
+  if (!records.empty()) layout.border.push_back(sim_block.data());
+  std::unique_ptr<BandedLm> banded;
+  if (options.solver == SipSolver::kBanded) {
+    BandedLmOptions bo;
+    bo.max_iterations = options.iterations;
+    bo.num_threads = options.num_threads;
+    bo.verbose = options.verbose;
+    banded = std::make_unique<BandedLm>(&problem, &callback, layout, bo);
+    if (!banded->ok()) {
+      Progress::Message("fusion", StrCat("banded solver not applicable (", banded->why(),
+                                         "): using Ceres' sparse Cholesky"), quiet);
+      banded.reset();
+    }
+  }
+
   ceres::Solver::Options solver;
   solver.minimizer_type = ceres::TRUST_REGION;
   solver.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
@@ -498,22 +536,37 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
   solver.logging_type = ceres::SILENT;
   StderrIterationLog iteration_log;
   if (options.verbose) solver.callbacks.push_back(&iteration_log);
-  ceres::Solver::Summary ceres_summary;
   const auto solve_start = std::chrono::steady_clock::now();
-  ceres::Solve(solver, &problem, &ceres_summary);
-  summary.solve_s = Seconds(solve_start);
-  if (ceres_summary.termination_type == ceres::FAILURE) {
-    throw Error(StrCat("fusion: Ceres failed: ", ceres_summary.message));
+  if (banded) {
+    const BandedLmSummary b = banded->Solve();
+    summary.solver = "banded";
+    summary.iterations = b.iterations;
+    summary.initial_cost = b.initial_cost;
+    summary.final_cost = b.final_cost;
+    summary.termination = b.termination;
+    summary.num_parameters = b.num_parameters;
+    summary.num_residuals = b.num_residuals;
+    summary.residual_s = b.residual_s;
+    summary.jacobian_s = b.jacobian_s;
+    summary.linear_solver_s = b.linear_solver_s;
+  } else {
+    ceres::Solver::Summary ceres_summary;
+    ceres::Solve(solver, &problem, &ceres_summary);
+    if (ceres_summary.termination_type == ceres::FAILURE) {
+      throw Error(StrCat("fusion: Ceres failed: ", ceres_summary.message));
+    }
+    summary.solver = "ceres";
+    summary.iterations = ceres_summary.num_successful_steps + ceres_summary.num_unsuccessful_steps;
+    summary.initial_cost = ceres_summary.initial_cost;
+    summary.final_cost = ceres_summary.final_cost;
+    summary.termination = ceres_summary.message;
+    summary.num_parameters = ceres_summary.num_effective_parameters;
+    summary.num_residuals = ceres_summary.num_residuals;
+    summary.residual_s = ceres_summary.residual_evaluation_time_in_seconds;
+    summary.jacobian_s = ceres_summary.jacobian_evaluation_time_in_seconds;
+    summary.linear_solver_s = ceres_summary.linear_solver_time_in_seconds;
   }
-  summary.iterations = ceres_summary.num_successful_steps + ceres_summary.num_unsuccessful_steps;
-  summary.initial_cost = ceres_summary.initial_cost;
-  summary.final_cost = ceres_summary.final_cost;
-  summary.termination = ceres_summary.message;
-  summary.num_parameters = ceres_summary.num_effective_parameters;
-  summary.num_residuals = ceres_summary.num_residuals;
-  summary.residual_s = ceres_summary.residual_evaluation_time_in_seconds;
-  summary.jacobian_s = ceres_summary.jacobian_evaluation_time_in_seconds;
-  summary.linear_solver_s = ceres_summary.linear_solver_time_in_seconds;
+  summary.solve_s = Seconds(solve_start);
 
   // Joint uncertainty at the state frames the video frames map to (the problem is alive).
   if (options.estimate_uncertainty) {

@@ -28,13 +28,17 @@
 //   1. start: each person's SIP state (poses and translations) and zero heading drift
 //      (video-only fitting: VideoOnlyStart instead);
 //   2. AlignCameraToBodies (fusion/camera_alignment.h): traj_from_world and each wearer's
-//      translation offset per frame from the detections;
-//   3. one Levenberg–Marquardt solve over everything (SPARSE_NORMAL_CHOLESKY, time-major order).
+//      translation offset per frame from the detections (skipped on a warm start:
+//      FusionCamera::traj_from_world);
+//   3. one Levenberg–Marquardt solve over everything: BandedLm (inertial/banded_lm.h; the
+//      persons' frames as chains, the 7-block as border) or Ceres' SPARSE_NORMAL_CHOLESKY
+//      (time-major order) when heading drift or refined cameras couple more.
 // Frames with no detection keep only the IMU terms; a person with no detection at all keeps SIP's
 // translation gauge (frame 0 held).
 #pragma once
 
 #include <Eigen/Core>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -70,6 +74,9 @@ struct FusionCamera {
   std::vector<bool> valid;                     // per video frame
   CameraLink link = CameraLink::kRigid;
   double video_rate_hz = 30.0;                 // Hz
+  // Warm start: a previous solve's traj_from_world, with FusionPerson::initial that solve's
+  // states. Stage 2 (the alignment and its translation offsets) is then skipped.
+  std::optional<Similarity3> traj_from_world;
 };
 
 struct FusionOptions {
@@ -79,6 +86,8 @@ struct FusionOptions {
   double prior_weight = 0.1;              // multiplies the prior's squared Mahalanobis distance
   double limit_sigma_rad = 1.0;           // rad (a soft hinge: see SipOptions)
   double velocity_sigma_mps = 5.0;        // translation smoothness (m/s)
+  // Joint angular-acceleration prior (rad/s², PoseAccelerationTerm); ≤ 0: none (SIP has none).
+  double pose_acceleration_sigma_radps2 = 0.0;
   // -- Video
   double reprojection_sigma_px = 4.0;     // detection noise std (px) at confidence 1
   double reprojection_huber = 2.0;        // Huber threshold in σ units (> 0): outlier detections
@@ -110,6 +119,10 @@ struct FusionOptions {
   // Off by default: measured mixed (CMU bench, docs/fusion.md "Status": better at 100 iterations,
   // worse at 30 with soft joint limits).
   bool multiplicative_rotation_steps = false;
+  // kBanded: inertial/banded_lm.h (the frames' block-banded normal equations, ~5× faster than
+  // CHOLMOD here); it needs the persons to be coupled only through the 7-block, so with
+  // heading drift or refined cameras the solve falls back to kCeres (SPARSE_NORMAL_CHOLESKY).
+  SipSolver solver = SipSolver::kBanded;
   int iterations = 30;                    // LM iterations
   int num_threads = 2;
   bool verbose = false;                   // Ceres' per-iteration log on stderr
@@ -136,6 +149,7 @@ struct FusionSummary {
   // Ceres' split of solve_s (s): residuals, Jacobians (incl. the kinematics callback), linear solves.
   double residual_s = 0.0, jacobian_s = 0.0, linear_solver_s = 0.0;
   std::string termination;
+  std::string solver;                // "banded" or "ceres" (what ran: see FusionOptions::solver)
   int num_parameters = 0, num_residuals = 0;
   double camera_rotation_change_rms_deg = 0.0;  // refined vs vision estimate
   double camera_position_change_rms_m = 0.0;    // (metric)

@@ -55,7 +55,20 @@ bool FusionStageOptions::Check(std::string* problem) const {
     if (problem) *problem = "prior must be \"default\" or a file";
     return false;
   }
+  if (!shape.Check(&sub)) {
+    if (problem) *problem = "shape." + sub;
+    return false;
+  }
   return true;
+}
+
+const char* ShapeSourceName(ShapeSource source) {
+  switch (source) {
+    case ShapeSource::kCapture: return "capture";
+    case ShapeSource::kEstimated: return "estimated";
+    case ShapeSource::kZero: return "zero";
+  }
+  return "?";
 }
 
 CameraLink AutoCameraLink(const CameraTrajectoryFile& trajectory) {
@@ -122,6 +135,7 @@ FusionStageOutput RunFusionStage(const Capture& capture,
   std::vector<BodySetup> setups;
   setups.reserve(inertial.size());
   std::vector<const WearerAssociation*> wearers;
+  std::vector<std::vector<bool>> actives;  // per wearer: the fusion's active joints
   for (const InertialStageOutput* in : inertial) {
     const WearerAssociation* wa = nullptr;
     for (const WearerAssociation& w : association.wearers) {
@@ -141,6 +155,10 @@ FusionStageOutput RunFusionStage(const Capture& capture,
       }
     }
     setups.push_back(MakeBodySetup(*in->setup.model, in->setup.betas, in->setup.sensors, active));
+    actives.push_back(active);
+    const int capture_index = FindCapturePerson(capture, in->person);
+    const bool has_betas = !capture.persons[capture_index].betas.empty();
+    out.shape_source.push_back(has_betas ? ShapeSource::kCapture : ShapeSource::kZero);
     FusionPerson p;
     p.id = in->person;
     p.setup = &setups.back();
@@ -166,12 +184,74 @@ FusionStageOutput RunFusionStage(const Capture& capture,
                     quiet);
   out.fusion = SolveFusion(persons, camera, prior, options.fusion, quiet);
 
+  // Shape: fit β of the wearers without betas to this solution, rebuild their setups, solve again
+  // from it.
+  std::vector<int> to_fit;
+  for (size_t p = 0; p < persons.size(); ++p) {
+    if (options.estimate_shape && out.shape_source[p] == ShapeSource::kZero) to_fit.push_back(static_cast<int>(p));
+  }
+  if (!to_fit.empty()) {
+    ShapeFitOptions so = options.shape;
+    so.reprojection_sigma_px = options.fusion.reprojection_sigma_px;
+    so.reprojection_huber = options.fusion.reprojection_huber;
+    so.min_keypoint_confidence = options.fusion.min_keypoint_confidence;
+    so.num_threads = options.fusion.num_threads;
+    ShapeFitCamera shape_camera;
+    shape_camera.camera = camera.camera;
+    shape_camera.cam_from_traj = out.fusion.cam_from_traj;
+    shape_camera.valid = camera.valid;
+    shape_camera.traj_from_world = out.fusion.traj_from_world;
+    std::vector<ShapeFitPerson> fit;
+    for (int p : to_fit) {
+      ShapeFitPerson f;
+      f.id = persons[p].id;
+      f.model = setups[p].model;
+      f.state = &out.fusion.states[p];
+      f.initial_betas = setups[p].betas;
+      f.state_frame = persons[p].state_frame;
+      f.keypoints = persons[p].keypoints;
+      fit.push_back(std::move(f));
+    }
+    out.shape = FitShapes(fit, shape_camera, so);
+    out.shape_fitted = true;
+    Progress::Message(kStage, out.shape.BriefReport(), quiet);
+    bool any = false;
+    for (size_t i = 0; i < to_fit.size(); ++i) {
+      const ShapeFitPersonResult& r = out.shape.persons[i];
+      if (!r.estimated) continue;
+      const int p = to_fit[i];
+      // In place: persons[p].setup points at setups[p].
+      setups[p] = MakeBodySetup(*setups[p].model, r.betas, setups[p].sensors, actives[p]);
+      out.shape_source[p] = ShapeSource::kEstimated;
+      any = true;
+    }
+    if (any) {
+      out.first_solve = out.fusion.summary;
+      out.solved_twice = true;
+      for (size_t p = 0; p < persons.size(); ++p) {
+        persons[p].initial = out.fusion.states[p];
+        for (size_t i = 0; i < to_fit.size(); ++i) {
+          const ShapeFitPersonResult& r = out.shape.persons[i];
+          if (to_fit[i] != static_cast<int>(p) || !r.estimated) continue;
+          for (int t = 0; t < persons[p].initial.num_frames; ++t) {
+            Eigen::Map<Eigen::Vector3d>(persons[p].initial.trans_at(t)) += r.offset;
+          }
+        }
+      }
+      Progress::Message(kStage, "solving again with the estimated shape(s)", quiet);
+      FusionCamera warm = camera;  // warm start: no second alignment on the solved states
+      warm.traj_from_world = out.fusion.traj_from_world;
+      out.fusion = SolveFusion(persons, warm, prior, options.fusion, quiet);
+    }
+  }
+
   // Result.
   Result& r = out.result;
   r.sequence = std::filesystem::path(capture.folder).lexically_normal().filename().string();
   const int P = static_cast<int>(inertial.size());
   int num_betas = 1;
   for (const InertialStageOutput* in : inertial) num_betas = std::max<int>(num_betas, in->result.betas.cols());
+  for (const BodySetup& setup : setups) num_betas = std::max<int>(num_betas, setup.betas.size());
   r.betas = Eigen::MatrixXd::Zero(P, num_betas);
   r.img_frame_ids = samplings[0].img_frame_ids;
   r.cam_poses = FillInvalidCameraPoses(out.fusion.cam_from_world, trajectory.valid);
@@ -182,6 +262,9 @@ FusionStageOutput RunFusionStage(const Capture& capture,
     const InertialStageOutput& in = *inertial[p];
     r.genders.push_back(in.result.genders.at(0));
     r.betas.block(p, 0, 1, in.result.betas.cols()) = in.result.betas;
+    if (out.shape_source[p] == ShapeSource::kEstimated) {
+      for (size_t b = 0; b < setups[p].betas.size(); ++b) r.betas(p, b) = setups[p].betas[b];
+    }
     // The 60 Hz arrays of every person share one clock in 3DPW: vipcap keeps each wearer's own
     // frames and the first wearer's img_frame_ids (same t0 and rate in practice; checked).
     if (samplings[p].img_frame_ids != r.img_frame_ids ||
@@ -226,12 +309,15 @@ FusionStageOutput RunFusionStage(const Capture& capture,
       r.joint_std.push_back(std_m);
     }
     const FusionPersonStats& st = out.fusion.summary.persons[p];
-    const double values[] = {static_cast<double>(out.fusion.summary.iterations),
-                             out.fusion.summary.initial_cost,
+    // Solved twice (shape): iterations and time of both solves, the initial cost and 2D RMS of
+    // the first (the stage's start), the final ones of the second.
+    const FusionSummary* first = out.solved_twice ? &out.first_solve : nullptr;
+    const double values[] = {static_cast<double>(out.fusion.summary.iterations + (first ? first->iterations : 0)),
+                             first ? first->initial_cost : out.fusion.summary.initial_cost,
                              out.fusion.summary.final_cost,
-                             out.fusion.summary.solve_s,
+                             out.fusion.summary.solve_s + (first ? first->solve_s : 0.0),
                              static_cast<double>(st.reprojection_terms),
-                             st.reprojection_rms_px_initial,
+                             first ? first->persons[p].reprojection_rms_px_initial : st.reprojection_rms_px_initial,
                              st.reprojection_rms_px,
                              st.reprojection_inlier_rms_px,
                              st.orientation_rms_deg,

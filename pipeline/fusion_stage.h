@@ -12,9 +12,15 @@
 //   * Result: poses/trans/jointPositions at the video frames, _60Hz at the state frames,
 //     cam_poses = the refined metric cam_from_world, campose_valid = camera valid and the frame
 //     inside the wearer's recording, poses2d = the associated detection in COCO-18, betas as
-//     given, vipcap_heading_drift per sensor and state frame, residual_stats (names in
+//     given (or estimated, below), vipcap_heading_drift per sensor and state frame, residual_stats (names in
 //     FusionStatNames()), frame_valid as SIP's, vipcap_joint_std (fusion/uncertainty.h) unless
 //     estimate_uncertainty is off or the covariance is rank deficient (report.json says why).
+//   * shape (estimate_shape, docs/shape-estimation.md): a wearer without betas in capture.json
+//     is solved with β = 0, β is then fitted to the detections with the poses held
+//     (fusion/shape_fit.h), the wearer's BodySetup rebuilt with it, and the fusion solved again
+//     from the first solution (every wearer warm-started; the estimated wearers' translations
+//     moved by the fitted offset). Result.betas holds the estimate; residual_stats then count
+//     both solves' iterations and time, with the first solve's initial cost and 2D RMS.
 #pragma once
 
 #include <string>
@@ -24,6 +30,7 @@
 #include "datasets/openpose.h"
 #include "datasets/result.h"
 #include "fusion/fusion.h"
+#include "fusion/shape_fit.h"
 #include "fusion/time_offset.h"
 #include "pipeline/associate_stage.h"
 #include "pipeline/camera_trajectory_io.h"
@@ -39,16 +46,37 @@ struct FusionStageOptions {
   FusionOptions fusion;                           // the solver
   CameraLinkChoice link = CameraLinkChoice::kAuto;  // see the header comment
   std::string prior = "default";                  // pose prior ("default" or a JSON file)
+  // Wearers without betas in capture.json: estimate β from the video (a shape fit and a second
+  // fusion solve: about twice the fusion time). Off: β = 0 (the model's mean shape).
+  bool estimate_shape = true;
+  // Its size and priors; the reprojection σ, Huber threshold, keypoint confidence and threads are
+  // taken from `fusion` (the same 2D term as the fusion's).
+  ShapeFitOptions shape;
   bool Check(std::string* problem = nullptr) const;
 };
+
+// Where a wearer's shape came from.
+enum class ShapeSource {
+  kCapture,    // capture.json's betas
+  kEstimated,  // fitted to the video (estimate_shape)
+  kZero,       // none given, not estimated (off, or too few detections): β = 0
+};
+const char* ShapeSourceName(ShapeSource source);  // "capture" / "estimated" / "zero"
 
 // The link `auto` picks for a trajectory.
 CameraLink AutoCameraLink(const CameraTrajectoryFile& trajectory);
 
 struct FusionStageOutput {
   Result result;       // every wearer of `inertial`, in that order
-  FusionOutput fusion;
+  FusionOutput fusion;  // the final solve
   CameraLink link = CameraLink::kRigid;
+  std::vector<ShapeSource> shape_source;  // per wearer
+  // When a shape was fitted: the fit (wearers with kEstimated or a failed fit; ids say which)
+  // and the summary of the first, β = 0, solve. Else empty / default.
+  ShapeFitOutput shape;
+  bool shape_fitted = false;
+  bool solved_twice = false;  // a shape was estimated: `fusion` is the second solve
+  FusionSummary first_solve;  // then: the first (β = 0) solve's summary
 };
 
 // inertial: one inertial-stage output per wearer (any subset of the capture's persons, each at

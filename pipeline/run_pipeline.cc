@@ -151,7 +151,7 @@ void BindConfig(Binder& b, RunConfig& c) {
   b.Section("camera_stage", [&](Binder& s) {
     s.Section("detector", [&](Binder& d) {
       AprilTagDetectorOptions& o = c.camera_stage.detector;
-      d.Field("decimate", o.decimate, "AprilTag quad decimation (1 = full resolution)");
+      d.Field("decimate", o.decimate, "AprilTag quad decimation (1 = full resolution, 0 = auto: 1 below 480 px, else 2)");
       d.Field("sigma", o.sigma, "Gaussian blur before segmentation (px)");
       d.Field("refine", o.refine, "snap quad edges to gradients");
       d.Field("decode_sharpening", o.decode_sharpening, "payload sharpening");
@@ -220,6 +220,20 @@ void BindConfig(Binder& b, RunConfig& c) {
       d.Field("min_adaptive_max_cost", o.min_adaptive_max_cost, "floor of the adaptive threshold");
       d.Field("out_of_view_cost", o.out_of_view_cost, "cost when the wearer is predicted out of view");
       d.Field("min_evidence_frames", o.min_evidence_frames, "tracklets with fewer frames stay unassigned");
+      d.Field("translation_weight", o.translation_weight,
+              "position consistency within a tracklet (0 = off)");
+      d.Field("continuity_weight", o.continuity_weight,
+              "position continuity between a wearer's tracklets (0 = off)");
+      d.Field("offset_tolerance_m", o.offset_tolerance_m, "position change free of cost (m)");
+      d.Field("offset_scale_m", o.offset_scale_m, "excess position change at which a term is 1 (m)");
+      d.Field("offset_drift_mps", o.offset_drift_mps, "allowed drift of the wearer trajectory (m/s)");
+      d.Field("bridge_max_frames", o.bridge_max_frames,
+              "gap filling: longest fragment given by position (0 = off)");
+      d.Field("bridge_max_gap_frames", o.bridge_max_gap_frames,
+              "gap filling: frames to the wearer's neighbouring tracklet");
+      d.Field("bridge_max_jump_cost", o.bridge_max_jump_cost,
+              "gap filling: position jump allowed, in [0, 1]");
+      d.Field("bridge_max_px", o.bridge_max_px, "gap filling: reprojection gate (px)");
     });
   });
   b.Section("fusion", [&](Binder& s) {
@@ -231,6 +245,8 @@ void BindConfig(Binder& b, RunConfig& c) {
     s.Field("prior_weight", o.prior_weight, "pose prior weight");
     s.Field("limit_sigma_rad", o.limit_sigma_rad, "joint-limit violation std (rad)");
     s.Field("velocity_sigma_mps", o.velocity_sigma_mps, "translation smoothness std (m/s)");
+    s.Field("pose_acceleration_sigma_radps2", o.pose_acceleration_sigma_radps2,
+            "joint angular-acceleration prior std (rad/s^2), <= 0: none");
     s.Field("reprojection_sigma_px", o.reprojection_sigma_px, "detection noise std at confidence 1 (px)");
     s.Field("reprojection_huber", o.reprojection_huber, "Huber threshold (in sigmas)");
     s.Field("min_keypoint_confidence", o.min_keypoint_confidence, "keypoints below are not used");
@@ -245,10 +261,16 @@ void BindConfig(Binder& b, RunConfig& c) {
     s.Field("use_imu", o.use_imu, "IMU terms (false: video-only fitting, link world)");
     s.Field("video_start_headings", o.video_start.headings, "video-only start: heading candidates");
     s.Field("iterations", o.iterations, "LM iterations");
+    s.Enum("solver", o.solver, "normal equations (banded falls back to ceres with heading drift "
+           "or refine_camera)", SipSolverName, ParseSipSolver, "banded, ceres");
     s.Field("num_threads", o.num_threads, "threads");
     s.Field("multiplicative_rotation_steps", o.multiplicative_rotation_steps,
             "joint rotations step as Log(Exp(theta) Exp(delta))");
     s.Field("verbose", o.verbose, "one line per LM iteration on stderr");
+    s.Field("estimate_shape", c.fusion.estimate_shape,
+            "wearers without betas: estimate them from the video (a second solve)");
+    s.Field("shape_num_betas", c.fusion.shape.num_betas, "betas estimated: the first K (-1 = all)");
+    s.Field("shape_prior_sigma", c.fusion.shape.beta_prior_sigma, "std of the Gaussian prior on each beta");
   });
 }
 
@@ -660,6 +682,7 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
                                                  config.fusion, options.quiet);
       WriteResult(report.result_path, f.result);
       brief = f.fusion.summary.BriefReport();
+      if (f.shape_fitted) brief += "; " + f.shape.BriefReport();
       const FusionSummary& s = f.fusion.summary;
       nlohmann::json persons = nlohmann::json::array();
       for (const auto& p : s.persons) {
@@ -677,11 +700,37 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
                                {"final_cost", s.final_cost}, {"setup_s", s.setup_s},
                                {"solve_s", s.solve_s}, {"residual_s", s.residual_s},
                                {"jacobian_s", s.jacobian_s}, {"linear_solver_s", s.linear_solver_s},
-                               {"termination", s.termination},
+                               {"solver", s.solver}, {"termination", s.termination},
                                {"camera_rotation_change_rms_deg", s.camera_rotation_change_rms_deg},
                                {"camera_position_change_rms_m", s.camera_position_change_rms_m},
                                {"scale", f.fusion.traj_from_world.scale},
                                {"persons", persons}};
+      {
+        nlohmann::json shape = nlohmann::json::array();
+        for (size_t p = 0; p < f.shape_source.size(); ++p) {
+          std::vector<double> betas(f.result.betas.cols());
+          for (size_t b = 0; b < betas.size(); ++b) betas[b] = f.result.betas(p, b);
+          nlohmann::json entry = {{"id", sip[p].person},
+                                  {"source", ShapeSourceName(f.shape_source[p])},
+                                  {"betas", betas}};
+          for (const ShapeFitPersonResult& r : f.shape.persons) {
+            if (r.id != sip[p].person) continue;
+            entry["fit"] = {{"brief", r.BriefReport()}, {"estimated", r.estimated},
+                            {"reason", r.reason}, {"terms", r.terms}, {"frames", r.frames},
+                            {"iterations", r.iterations}, {"initial_cost", r.initial_cost},
+                            {"final_cost", r.final_cost}, {"rms_px_initial", r.rms_px_initial},
+                            {"rms_px", r.rms_px}, {"offset_m", {r.offset[0], r.offset[1], r.offset[2]}},
+                            {"solve_s", r.solve_s}};
+          }
+          shape.push_back(entry);
+        }
+        report_json["fusion"]["shape"] = shape;
+        if (f.solved_twice) {
+          report_json["fusion"]["first_solve"] = {{"brief", f.first_solve.BriefReport()},
+                                                  {"solve_s", f.first_solve.solve_s},
+                                                  {"final_cost", f.first_solve.final_cost}};
+        }
+      }
       if (config.fusion.fusion.estimate_uncertainty) {
         const JointUncertaintySummary& u = s.uncertainty;
         report_json["fusion"]["uncertainty"] =

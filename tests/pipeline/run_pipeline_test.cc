@@ -10,6 +10,8 @@
 #include <filesystem>
 #include <limits>
 
+#include <nlohmann/json.hpp>
+
 #include "body/builtin_model.h"
 #include "core/error.h"
 #include "core/file_util.h"
@@ -259,6 +261,51 @@ TEST_F(RunPipelineTest, VideoOnlyFittingIsTheBaseline) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("link world"), std::string::npos) << e.what();
   }
+}
+
+// fusion.solver: the banded LM (inertial/banded_lm.h) and Ceres' sparse Cholesky run the same
+// LM on the same terms, so they must land on the same solution — with the 7-block free (a rigid
+// link: the banded solver's border) and held (world link); with heading drift on, banded falls
+// back to Ceres.
+TEST_F(RunPipelineTest, BandedSolverMatchesCeres) {
+  TempDir tmp;
+  RunConfig config;
+  config.camera = RunCameraSource::kReference;
+  config.fusion.fusion.estimate_uncertainty = false;
+  RunOptions options;
+  options.out = tmp.File("work");
+  options.quiet = true;
+  auto fusion_report = [&](const RunReport& run) {
+    return nlohmann::json::parse(ReadFileText(run.report_path))["fusion"];
+  };
+  for (CameraLinkChoice link : {CameraLinkChoice::kWorld, CameraLinkChoice::kRigid}) {
+    config.fusion.link = link;
+    config.fusion.fusion.solver = SipSolver::kCeres;
+    const RunReport ceres_run = RunPipeline(*folder_, config, options);
+    const nlohmann::json c = fusion_report(ceres_run);
+    const Result ceres_result = ReadResult(ceres_run.result_path);
+    config.fusion.fusion.solver = SipSolver::kBanded;
+    const RunReport banded_run = RunPipeline(*folder_, config, options);
+    const nlohmann::json b = fusion_report(banded_run);
+    const Result banded_result = ReadResult(banded_run.result_path);
+    const std::string name = CameraLinkChoiceName(link);
+    EXPECT_EQ(c["solver"], "ceres") << name;
+    EXPECT_EQ(b["solver"], "banded") << name;
+    const double cc = c["final_cost"], bc = b["final_cost"];
+    EXPECT_NEAR(bc, cc, 1e-4 * cc) << name;
+    EXPECT_LT(bc, 0.5 * static_cast<double>(b["initial_cost"])) << name;
+    double max_mm = 0.0;
+    for (int p = 0; p < 2; ++p) {
+      max_mm = std::max(max_mm, 1000.0 * (banded_result.joint_positions[p] -
+                                          ceres_result.joint_positions[p]).cwiseAbs().maxCoeff());
+    }
+    EXPECT_LT(max_mm, 1.0) << name;
+    std::printf("%s link: final cost ceres %.6g banded %.6g, max joint difference %.3g mm\n",
+                name.c_str(), cc, bc, max_mm);
+  }
+  config.fusion.fusion.estimate_heading_drift = true;
+  config.fusion.fusion.iterations = 1;
+  EXPECT_EQ(fusion_report(RunPipeline(*folder_, config, options))["solver"], "ceres");
 }
 
 // capture.json "video_time_offset_s": "estimate": `vipcap run` estimates the offset from limb
