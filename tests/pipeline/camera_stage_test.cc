@@ -274,11 +274,10 @@ TEST(CameraTrajectoryIoTest, MalformedNamesTheKey) {
   ExpectReadError(good.substr(0, good.size() / 2), "invalid JSON");
 }
 
-// COLMAP takes ~80-160 s on these 20 frames with 2 shared cores: only with VIPCAP_SLOW_TESTS=1.
+// COLMAP takes ~75 s on these 20 frames with 2 cores. This clip failed with an initial-pair
+// angle of 4° (a twisted initial pair: orientations 124° off, centre fit 0.25 m); 8° fixes it.
 TEST_F(CameraStageTest, ColmapAlignedToAprilTag) {
-  if (std::getenv("VIPCAP_SLOW_TESTS") == nullptr || FindExecutable("colmap").empty()) {
-    GTEST_SKIP() << "slow (COLMAP): set VIPCAP_SLOW_TESTS=1 (needs colmap on PATH)";
-  }
+  if (FindExecutable("colmap").empty()) GTEST_SKIP() << "colmap is not on PATH";
   TempDir tmp;
   const Capture capture = ReadCapture(*folder_);
   CameraStageOptions o;
