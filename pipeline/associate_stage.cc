@@ -1,8 +1,11 @@
 // The association stage: detections + IMU-only joints + camera → association.json.
 #include "pipeline/associate_stage.h"
 
+#include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -398,6 +401,168 @@ AssociationFile ReadAssociation(const std::string& path) {
 void WriteAssociation(const std::string& path, const AssociationFile& file,
                       const AssociateStageSummary* summary) {
   WriteTextAtomically(path, FormatAssociationJson(file, summary));
+}
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+}  // namespace
+
+bool RotationSearchOptions::Check() const {
+  return num_frames >= 1 && num_up_directions >= 1 && heading_step_deg > 0.0 &&
+         heading_step_deg <= 180.0 && refine_rounds >= 0;
+}
+
+std::string RotationSearchResult::BriefReport() const {
+  const double angle = Eigen::AngleAxisd(world_from_traj).angle() * 180.0 / kPi;
+  return StrCat("rotation search over ", num_frames, " frames (", num_pairs,
+                " wearer-frames): cost ", cost, " at ", angle, " deg from the identity (identity ",
+                identity_cost, ")");
+}
+
+namespace {
+
+// A rotation whose second column (F^G's up, y) is `up` in the trajectory frame, turned by
+// `heading` about it: world_from_traj maps trajectory vectors into F^G, so its transpose's
+// columns are F^G's axes in the trajectory frame.
+Eigen::Matrix3d RotationWithUp(const Eigen::Vector3d& up, double heading) {
+  const Eigen::Vector3d helper =
+      std::abs(up.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d x0 = (helper - helper.dot(up) * up).normalized();
+  const Eigen::Vector3d z0 = x0.cross(up);
+  const Eigen::Vector3d x = std::cos(heading) * x0 + std::sin(heading) * z0;
+  const Eigen::Vector3d z = x.cross(up);
+  Eigen::Matrix3d traj_from_world;
+  traj_from_world.col(0) = x;
+  traj_from_world.col(1) = up;
+  traj_from_world.col(2) = z;
+  return traj_from_world.transpose();
+}
+
+}  // namespace
+
+RotationSearchResult SearchWorldFromTrajectory(const std::vector<FrameDetections>& frames,
+                                               KeypointFormat format,
+                                               const std::vector<WearerJoints>& wearers,
+                                               const AssociationCamera& camera,
+                                               const RotationSearchOptions& options,
+                                               const AssociationOptions& costs) {
+  VIPCAP_CHECK(options.Check(), "invalid RotationSearchOptions");
+  VIPCAP_CHECK(costs.Check(), "invalid AssociationOptions");
+  const int N = static_cast<int>(frames.size());
+  VIPCAP_CHECK(static_cast<int>(camera.cam_from_world.size()) == N &&
+                   static_cast<int>(camera.valid.size()) == N,
+               "camera: ", camera.cam_from_world.size(), " poses for ", N, " frames");
+  // Frames with a camera, a detection and at least one wearer.
+  std::vector<int> usable;
+  for (int f = 0; f < N; ++f) {
+    if (!camera.valid[f] || frames[f].people.empty()) continue;
+    bool any = false;
+    for (const WearerJoints& w : wearers) any = any || (f < static_cast<int>(w.valid.size()) && w.valid[f]);
+    if (any) usable.push_back(f);
+  }
+  if (usable.empty()) {
+    throw InputError("camera", "rotation search: no frame has a camera pose, a detection and a "
+                               "wearer's joints");
+  }
+  RotationSearchResult result;
+  std::vector<int> sampled;
+  const int k = std::min<int>(options.num_frames, usable.size());
+  for (int i = 0; i < k; ++i) {
+    const int at = k == 1 ? 0 : static_cast<int>(std::lround(i * (usable.size() - 1.0) / (k - 1)));
+    if (sampled.empty() || sampled.back() != usable[at]) sampled.push_back(usable[at]);
+  }
+  std::vector<std::vector<DetectionKeypoints>> detections(sampled.size());
+  for (size_t i = 0; i < sampled.size(); ++i) {
+    for (const PersonKeypoints& p : frames[sampled[i]].people) {
+      detections[i].push_back(DetectionToSmplJoints(p.keypoints, format));
+    }
+  }
+  result.num_frames = static_cast<int>(sampled.size());
+  ProjectionOptions projection;  // no image bounds: the translation is unknown here
+  // The score: the camera rotation is R_cam · world_from_trajᵀ; the camera is put 5 m in front
+  // of the wearer's pelvis, and the translation fit finds the rest.
+  const auto score = [&](const Eigen::Matrix3d& world_from_traj, int* pairs) {
+    double sum = 0.0;
+    int n = 0;
+    for (size_t i = 0; i < sampled.size(); ++i) {
+      const int f = sampled[i];
+      const Eigen::Matrix3d r = camera.cam_from_world[f].topLeftCorner<3, 3>() *
+                                world_from_traj.transpose();
+      for (const WearerJoints& w : wearers) {
+        if (!w.valid[f]) continue;
+        Eigen::Matrix4d cam_from_world = Eigen::Matrix4d::Identity();
+        cam_from_world.topLeftCorner<3, 3>() = r;
+        cam_from_world.topRightCorner<3, 1>() =
+            Eigen::Vector3d(0, 0, 5) - r * w.joints_in_world[f].row(kPelvis).transpose();
+        const WearerFrame2D predicted = ProjectWearerFrame(
+            w.joints_in_world[f], camera.camera_matrix, cam_from_world, projection);
+        double best = 1.0;  // nothing fits: the worst cost
+        for (const DetectionKeypoints& d : detections[i]) {
+          const double c = DetectionWearerCost(d, predicted, costs);
+          if (c < best) best = c;
+        }
+        sum += best;
+        ++n;
+      }
+    }
+    if (pairs != nullptr) *pairs = n;
+    return n > 0 ? sum / n : 1.0;
+  };
+  result.identity_cost = score(Eigen::Matrix3d::Identity(), &result.num_pairs);
+  if (result.num_pairs == 0) {
+    throw InputError("camera", "rotation search: no sampled frame has a wearer's joints");
+  }
+  // Global grid, in a fixed order (deterministic; ties keep the first).
+  double best_cost = std::numeric_limits<double>::infinity();
+  Eigen::Matrix3d best = Eigen::Matrix3d::Identity();
+  const int num_up = options.num_up_directions;
+  const double golden = kPi * (3.0 - std::sqrt(5.0));
+  const int num_headings = std::max(1, static_cast<int>(std::lround(360.0 / options.heading_step_deg)));
+  for (int u = 0; u < num_up; ++u) {
+    const double y = num_up == 1 ? 1.0 : 1.0 - 2.0 * (u + 0.5) / num_up;
+    const double radius = std::sqrt(std::max(0.0, 1.0 - y * y));
+    const Eigen::Vector3d up(radius * std::cos(golden * u), y, radius * std::sin(golden * u));
+    for (int h = 0; h < num_headings; ++h) {
+      const Eigen::Matrix3d candidate = RotationWithUp(up, 2.0 * kPi * h / num_headings);
+      const double c = score(candidate, nullptr);
+      if (c < best_cost) {
+        best_cost = c;
+        best = candidate;
+      }
+    }
+  }
+  // Local refinement: ±step about each axis of F^G, step halved every round.
+  double step = options.heading_step_deg * kPi / 180.0;
+  for (int round = 0; round < options.refine_rounds; ++round) {
+    for (bool improved = true; improved;) {
+      improved = false;
+      for (int axis = 0; axis < 3; ++axis) {
+        for (double sign : {-1.0, 1.0}) {
+          const Eigen::Matrix3d candidate =
+              Eigen::AngleAxisd(sign * step, Eigen::Vector3d::Unit(axis)).toRotationMatrix() * best;
+          const double c = score(candidate, nullptr);
+          if (c < best_cost) {
+            best_cost = c;
+            best = candidate;
+            improved = true;
+          }
+        }
+      }
+    }
+    step *= 0.5;
+  }
+  result.world_from_traj = best;
+  result.cost = best_cost;
+  return result;
+}
+
+AssociationCamera RotatedAssociationCamera(const AssociationCamera& camera,
+                                           const Eigen::Matrix3d& world_from_traj) {
+  AssociationCamera out = camera;
+  Eigen::Matrix4d traj_from_world = Eigen::Matrix4d::Identity();
+  traj_from_world.topLeftCorner<3, 3>() = world_from_traj.transpose();
+  for (Eigen::Matrix4d& m : out.cam_from_world) m = m * traj_from_world;
+  return out;
 }
 
 AssociationCamera AssociationCameraFromTrajectory(const CameraTrajectoryFile& trajectory) {

@@ -4,8 +4,8 @@
 //   detections (OpenPose JSON per frame, datasets/openpose.h)
 //     → SMPL-joint order (DetectionToSmplJoints: KeypointToSmplJoint's table; COCO-18 gets its
 //       pelvis from the hip midpoint)
-//     → frames whose camera pose is invalid are emptied (no tracklet crosses them, nothing is
-//       associated there)
+//     → frames whose camera pose is invalid keep their detections but are no evidence
+//       (WearerFrame2D::known false): a wearer's tracklet through them keeps its detection
 //     → BuildTracklets (vision/tracklets.h)
 //     → per wearer and frame: ProjectWearerFrame of the wearer's IMU-only (SIP) joints with
 //       cam_from_world and K (frames where the wearer's joints are invalid predict nothing),
@@ -58,6 +58,46 @@ struct AssociationCamera {
 // The camera of a camera_trajectory.json as the association sees it.
 AssociationCamera AssociationCameraFromTrajectory(const CameraTrajectoryFile& trajectory);
 
+// A trajectory that is not in the IMU world F^G (a COLMAP gauge, a board whose axes are not
+// F^G's) makes the projected limb directions wrong by the unknown rotation between the two.
+// SearchWorldFromTrajectory finds it from the data before any association: every candidate
+// rotation world_from_traj is scored by the mean, over sampled (frame, wearer) pairs, of the
+// best detection's frame cost (DetectionWearerCost with the translation fit, which absorbs the
+// unknown translation and scale) — the wearer's own detection fits only at the right rotation.
+// Candidates: F^G's up axis on a Fibonacci sphere in the trajectory frame × headings about it,
+// then local refinement of the best.
+struct RotationSearchOptions {
+  int num_frames = 12;             // frames sampled evenly among those with a camera, a detection
+                                   // and a wearer
+  int num_up_directions = 400;     // Fibonacci-sphere samples of F^G's up axis (~10° apart)
+  double heading_step_deg = 10.0;  // heading samples about it
+  int refine_rounds = 4;           // local search rounds (±step per axis, step halved each round)
+  bool Check() const;
+};
+
+struct RotationSearchResult {
+  Eigen::Matrix3d world_from_traj = Eigen::Matrix3d::Identity();  // the best rotation found
+  double cost = 0.0;           // its score (mean best frame cost, [0, 1]; lower is better)
+  double identity_cost = 0.0;  // the score of the identity (the trajectory taken as F^G)
+  int num_frames = 0;          // frames sampled
+  int num_pairs = 0;           // (frame, wearer) pairs scored
+  std::string BriefReport() const;
+};
+
+// frames, wearers and camera as for AssociateDetections. InputError when no frame has a camera,
+// a detection and a wearer to score.
+RotationSearchResult SearchWorldFromTrajectory(const std::vector<FrameDetections>& frames,
+                                               KeypointFormat format,
+                                               const std::vector<WearerJoints>& wearers,
+                                               const AssociationCamera& camera,
+                                               const RotationSearchOptions& options = {},
+                                               const AssociationOptions& costs = {});
+
+// The camera with its poses taken to F^G by the rotation: cam_from_world' = cam_from_traj ·
+// [world_from_trajᵀ 0; 0 1]. The translation and scale between the two stay unknown.
+AssociationCamera RotatedAssociationCamera(const AssociationCamera& camera,
+                                           const Eigen::Matrix3d& world_from_traj);
+
 // The wearer trajectory the association's position consistency compares the fitted offsets
 // against (docs/association.md, "Position consistency").
 enum class WearerTrajectory {
@@ -90,8 +130,8 @@ struct WearerAssociation {
 
 struct AssociateStageSummary {
   int num_frames = 0;
-  int num_invalid_camera_frames = 0;  // emptied before tracking
-  int num_detections = 0;             // in valid-camera frames
+  int num_invalid_camera_frames = 0;  // no evidence there (tracklets run through them)
+  int num_detections = 0;             // in all frames
   int num_used_detections = 0;        // in some tracklet
   int num_assigned_detections = 0;    // given to a wearer
   int num_tracklets = 0;

@@ -76,6 +76,16 @@ CameraLink AutoCameraLink(const CameraTrajectoryFile& trajectory) {
   return trajectory.metric ? CameraLink::kRigid : CameraLink::kSimilarity;
 }
 
+CameraLink ResolveCameraLink(CameraLinkChoice choice, const CameraTrajectoryFile& trajectory) {
+  switch (choice) {
+    case CameraLinkChoice::kAuto: return AutoCameraLink(trajectory);
+    case CameraLinkChoice::kWorld: return CameraLink::kWorld;
+    case CameraLinkChoice::kRigid: return CameraLink::kRigid;
+    case CameraLinkChoice::kSimilarity: return CameraLink::kSimilarity;
+  }
+  return CameraLink::kWorld;
+}
+
 const std::vector<std::string>& FusionStatNames() {
   static const std::vector<std::string> names = {
       "fusion_iterations",        "fusion_initial_cost",     "fusion_final_cost",
@@ -107,12 +117,7 @@ FusionStageOutput RunFusionStage(const Capture& capture,
   VIPCAP_CHECK(!inertial.empty(), "fusion stage needs at least one wearer");
 
   FusionStageOutput out;
-  switch (options.link) {
-    case CameraLinkChoice::kAuto: out.link = AutoCameraLink(trajectory); break;
-    case CameraLinkChoice::kWorld: out.link = CameraLink::kWorld; break;
-    case CameraLinkChoice::kRigid: out.link = CameraLink::kRigid; break;
-    case CameraLinkChoice::kSimilarity: out.link = CameraLink::kSimilarity; break;
-  }
+  out.link = ResolveCameraLink(options.link, trajectory);
 
   FusionCamera camera;
   camera.camera.camera_matrix = trajectory.camera_matrix;

@@ -65,6 +65,8 @@ const char* ShapeSourceName(ShapeSource source);  // "capture" / "estimated" / "
 
 // The link `auto` picks for a trajectory.
 CameraLink AutoCameraLink(const CameraTrajectoryFile& trajectory);
+// The link a choice gives for a trajectory (auto: AutoCameraLink).
+CameraLink ResolveCameraLink(CameraLinkChoice choice, const CameraTrajectoryFile& trajectory);
 
 struct FusionStageOutput {
   Result result;       // every wearer of `inertial`, in that order

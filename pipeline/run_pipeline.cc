@@ -628,6 +628,7 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
     Fingerprint fp;
     fp.Add("associate");
     fp.Add(config_json["associate"].dump());
+    fp.Add(config_json["fusion"]["link"].dump());  // decides the rotation search below
     fp.Add(camera_fp);
     fp.Add(sip_fp_all);
     fp.AddFile(capture.Resolve(capture.detections->folder));
@@ -645,18 +646,37 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
         wearers.push_back(WearerJointsFromResult(sip[p].result, capture.persons[p].id,
                                                  capture.video->num_frames, "sip/" + capture.persons[p].id));
       }
-      const AssociationCamera cam = AssociationCameraFromTrajectory(trajectory);
-      if (!trajectory.metric || trajectory.method == "colmap") {
-        // The association projects the SIP bodies with the camera: it needs the camera in F^G.
-        // A COLMAP gauge (or a board whose frame is not F^G) is not: link it first with the
-        // closed-form alignment the fusion starts from.
-        Progress::Message(kStage, "note: the association assumes the trajectory is in the IMU world frame", options.quiet);
+      AssociationCamera cam = AssociationCameraFromTrajectory(trajectory);
+      AssociateStageOptions associate_options = config.associate;
+      std::string rotation_note;
+      if (ResolveCameraLink(config.fusion.link, trajectory) != CameraLink::kWorld) {
+        // The association projects the SIP bodies with the camera, so it needs the camera's
+        // rotation in F^G. A trajectory that is not in F^G (COLMAP's gauge, a board's frame)
+        // gets it from a rotation search first (docs/association.md, "Trajectories not in
+        // F^G"); the identity is kept unless the search clearly fits better.
+        Progress::Message(kStage, "rotation search: the trajectory is not known to be in F^G",
+                          options.quiet);
+        const RotationSearchResult search = SearchWorldFromTrajectory(
+            frames, capture.detections->format, wearers, cam, {}, config.associate.association);
+        const bool use = search.cost < 0.8 * search.identity_cost;
+        if (use) cam = RotatedAssociationCamera(cam, search.world_from_traj);
+        rotation_note = StrCat("; ", search.BriefReport(), use ? ": used" : ": identity kept");
+        Progress::Message(kStage, search.BriefReport() + (use ? ": used" : ": identity kept"),
+                          options.quiet);
+        if (!trajectory.metric) {
+          // Offsets need metric camera centres: without a scale the position terms would
+          // compare the camera's motion, not the wearer's.
+          associate_options.association.translation_weight = 0.0;
+          associate_options.association.continuity_weight = 0.0;
+          associate_options.association.bridge_max_frames = 0;
+          rotation_note += "; position consistency off (trajectory not metric)";
+        }
       }
       const AssociateStageOutput a = AssociateDetections(frames, capture.detections->format, wearers, cam,
-                                                         config.associate, options.quiet);
+                                                         associate_options, options.quiet);
       association = a.association;
       WriteAssociation(association_path, association, &a.summary);
-      brief = a.summary.BriefReport();
+      brief = a.summary.BriefReport() + rotation_note;
     }
     stage_done("associate", association_fp, reuse, t, brief);
   }

@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+
 #include <cmath>
 #include <limits>
 #include <random>
@@ -262,6 +264,54 @@ TEST(AssociateStageTest, InvalidCameraFrames) {
   EXPECT_THROW(AssociateDetections(synth.detections, synth.options.keypoint_format,
                                    StandInWearers(synth, 5), camera, {}),
                InputError);
+}
+
+TEST(AssociateStageTest, RotationSearchTakesAForeignGaugeToTheImuWorld) {
+  // The camera in a similarity gauge (as COLMAP without a board gives it): rotated by 70° about
+  // a tilted axis, scaled by 3 and shifted. Taken as F^G its frame costs are 5× the true
+  // camera's; the rotation search recovers the rotation, and the association in the rotated
+  // camera is right (position consistency off: the scale is unknown).
+  const SynthCapture synth = SynthesizeCapture(SceneOptions(21, 4.0, 12.0));
+  const AssociationCamera truth = CameraOf(synth);
+  const Eigen::Matrix3d world_from_traj =
+      Eigen::AngleAxisd(70.0 * M_PI / 180.0, Eigen::Vector3d(0.3, 1.0, -0.4).normalized())
+          .toRotationMatrix();
+  const double scale = 3.0;  // m per trajectory unit
+  const Eigen::Vector3d shift(4.0, -1.0, 2.0);
+  AssociationCamera gauge = truth;
+  for (Eigen::Matrix4d& m : gauge.cam_from_world) {
+    // x_w = s R x_t + T: cam_from_traj = [R_c R, (R_c T + t_c) / s].
+    const Eigen::Matrix3d rc = m.topLeftCorner<3, 3>();
+    const Eigen::Vector3d tc = m.topRightCorner<3, 1>();
+    m.topLeftCorner<3, 3>() = rc * world_from_traj;
+    m.topRightCorner<3, 1>() = (rc * shift + tc) / scale;
+  }
+  const std::vector<WearerJoints> wearers = StandInWearers(synth, 5);
+  const RotationSearchResult found =
+      SearchWorldFromTrajectory(synth.detections, synth.options.keypoint_format, wearers, gauge);
+  const double error_deg =
+      Eigen::AngleAxisd(found.world_from_traj * world_from_traj.transpose()).angle() * 180.0 / M_PI;
+  // The minimum is broad (limb directions hardly change for a few degrees of rotation about
+  // axes across the view): measured 4.8° here, enough for the association; the fusion
+  // estimates the link again from the associated detections.
+  EXPECT_LT(error_deg, 8.0) << found.BriefReport();
+  EXPECT_LT(found.cost, 0.3 * found.identity_cost) << found.BriefReport();
+  // On the true camera the search stays near the identity, and gains next to nothing.
+  const RotationSearchResult same =
+      SearchWorldFromTrajectory(synth.detections, synth.options.keypoint_format, wearers, truth);
+  EXPECT_LT(Eigen::AngleAxisd(same.world_from_traj).angle() * 180.0 / M_PI, 8.0)
+      << same.BriefReport();
+  EXPECT_LE(same.cost, same.identity_cost);
+  EXPECT_GT(same.cost, 0.9 * same.identity_cost);
+
+  AssociateStageOptions no_position;
+  no_position.association.translation_weight = 0.0;
+  no_position.association.continuity_weight = 0.0;
+  no_position.association.bridge_max_frames = 0;
+  const AssociateStageOutput rotated = AssociateDetections(
+      synth.detections, synth.options.keypoint_format, wearers,
+      RotatedAssociationCamera(gauge, found.world_from_traj), no_position);
+  ExpectCorrect(synth, rotated.association, 0.97);
 }
 
 TEST(AssociateStageTest, Coco18PelvisFromHips) {
