@@ -2,6 +2,7 @@
 #include "pipeline/camera_stage.h"
 
 #include <algorithm>
+#include <iostream>
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -305,6 +306,18 @@ CameraStageOutput RunCameraStage(const Capture& capture, const CameraStageOption
       for (size_t i = 0; i < src.size(); ++i) S.col(i) = src[i];
       s.alignment_rmse_m = AlignmentRmse(world_from_colmap, S, D);
       s.alignment_scale = world_from_colmap.scale;
+      // A twisted COLMAP model (docs/camera-trajectory.md, "COLMAP in the test process") fits
+      // the board's centres to a large fraction of the path; a good one to millimetres.
+      double extent = 0.0;
+      for (int i = 0; i < D.cols(); ++i) {
+        extent = std::max(extent, (D.col(i) - c_mean).norm());
+      }
+      if (s.alignment_rmse_m > 0.02 && s.alignment_rmse_m > 0.05 * 2.0 * extent) {
+        s.note = StrCat("warning: COLMAP's model disagrees with the board (Sim(3) RMSE ",
+                        s.alignment_rmse_m, " m on a path of ", 2.0 * extent,
+                        " m): likely a twisted reconstruction; re-run with a fresh --work folder");
+        std::cerr << "[camera] " << s.note << "\n";
+      }
       // x_c = R x_colmap + t, x_colmap = (x_w − T)/s R_Sᵀ  ⇒  R' = R R_Sᵀ, t' = s t − R' T.
       for (int f = 0; f < t.num_frames(); ++f) {
         if (!t.valid[f]) continue;
