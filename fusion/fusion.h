@@ -86,8 +86,10 @@ struct FusionOptions {
   double prior_weight = 0.1;              // multiplies the prior's squared Mahalanobis distance
   double limit_sigma_rad = 1.0;           // rad (a soft hinge: see SipOptions)
   double velocity_sigma_mps = 5.0;        // translation smoothness (m/s)
-  // Joint angular-acceleration prior (rad/s², PoseAccelerationTerm); ≤ 0: none (SIP has none).
-  double pose_acceleration_sigma_radps2 = 0.0;
+  // Joint angular-acceleration prior (rad/s², PoseAccelerationTerm on every active joint); ≤ 0:
+  // none (SIP has none). 200: CMU bench 19.6 / 15.6 → 18.8 / 15.1 mm, jitter 460 → 204 m/s³
+  // (the reference's 190); docs/fusion.md, "Status".
+  double pose_acceleration_sigma_radps2 = 200.0;
   // -- Video
   double reprojection_sigma_px = 4.0;     // detection noise std (px) at confidence 1
   double reprojection_huber = 2.0;        // Huber threshold in σ units (> 0): outlier detections

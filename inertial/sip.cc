@@ -275,9 +275,6 @@ int AddPoseAccelerationTerms(const BodySetup& setup, double rate_hz, double sigm
   int added = 0;
   for (int t = 1; t + 1 < state->num_frames; ++t) {
     for (int j : setup.ActiveJoints()) {
-      // Not the root: its axis-angle is the global orientation, which wraps at π as the person
-      // turns (the translation smoothness and the IMUs hold it).
-      if (j == 0) continue;
       problem->AddResidualBlock(PoseAccelerationTerm::Create(rate_hz, sigma_radps2), nullptr,
                                 state->joint_at(t - 1, j), state->joint_at(t, j),
                                 state->joint_at(t + 1, j));

@@ -132,8 +132,8 @@ int AddHeadingDriftTerms(double smooth_sigma_rad, double prior_sigma_rad, Headin
                          ceres::Problem* problem);
 int AddPosePriorTerms(const BodySetup& setup, const PosePrior& prior, double weight,
                       double limit_sigma_rad, BodySequence* state, ceres::Problem* problem);
-// PoseAccelerationTerm on every active joint but the root at every interior frame (σ =
-// sigma_radps2 > 0).
+// PoseAccelerationTerm on every active joint (the root too: the term is free of the
+// axis-angle wrap) at every interior frame (σ = sigma_radps2 > 0).
 int AddPoseAccelerationTerms(const BodySetup& setup, double rate_hz, double sigma_radps2,
                              BodySequence* state, ceres::Problem* problem);
 int AddTranslationSmoothnessTerms(double rate_hz, double sigma_mps, BodySequence* state,

@@ -161,15 +161,21 @@ struct TranslationSmoothnessTerm {
 };
 
 // Angular-acceleration prior of one joint over frames t−1, t, t+1 (3 rows):
-//   r = (θ_{t−1} − 2 θ_t + θ_{t+1}) · rate² / σ_α,
-// the axis-angle second difference as the joint's angular acceleration (rad/s²): exact for a
-// fixed axis, first-order otherwise (frame-to-frame steps are small at IMU rates).
+//   r = (Log(R_tᵀ R_{t+1}) − Log(R_{t−1}ᵀ R_t)) · rate² / σ_α,  R = Exp(θ),
+// the change of the joint's frame-to-frame rotation (its local angular velocity × dt) as the
+// angular acceleration (rad/s²). Exact for a fixed axis, zero for any constant-rate rotation,
+// and free of the axis-angle's wrap at π (a second difference of θ is neither).
 struct PoseAccelerationTerm {
   PoseAccelerationTerm(double rate_hz, double sigma_radps2) : scale(rate_hz * rate_hz / sigma_radps2) {}
   double scale;
   template <typename T>
   bool operator()(const T* a, const T* b, const T* c, T* residual) const {
-    for (int i = 0; i < 3; ++i) residual[i] = scale * (a[i] - T(2.0) * b[i] + c[i]);
+    const Mat3<T> ra = ExpSO3(Eigen::Map<const Vec3<T>>(a));
+    const Mat3<T> rb = ExpSO3(Eigen::Map<const Vec3<T>>(b));
+    const Mat3<T> rc = ExpSO3(Eigen::Map<const Vec3<T>>(c));
+    const Mat3<T> step0 = ra.transpose() * rb, step1 = rb.transpose() * rc;
+    const Vec3<T> w0 = LogSO3(step0), w1 = LogSO3(step1);
+    for (int i = 0; i < 3; ++i) residual[i] = scale * (w1[i] - w0[i]);
     return true;
   }
   static ceres::CostFunction* Create(double rate_hz, double sigma_radps2) {

@@ -291,6 +291,35 @@ TEST(PoseAccelerationTerm, HandComputedValue) {
   for (int k = 0; k < 3; ++k) th[k] = (0.1 + 0.2 * k * dt) * axis;
   ASSERT_TRUE(cost->Evaluate(params, r.data(), nullptr));
   EXPECT_LT(r.norm(), 1e-12);
+  // A constant-rate rotation about another axis, on top of a fixed rotation near π: R_k =
+  // R_0 Exp(k ω dt). The axis-angle vectors of R_k are far from a straight line (and wrap at
+  // π), but the relative steps are equal: no acceleration.
+  const Eigen::Matrix3d r0 = ExpSO3(Eigen::Vector3d(0.0, 3.1, 0.0));
+  const Eigen::Vector3d omega(2.0, -1.0, 0.5);  // rad/s
+  for (int k = 0; k < 3; ++k) th[k] = LogSO3(Eigen::Matrix3d(r0 * ExpSO3(Eigen::Vector3d(k * dt * omega))));
+  ASSERT_TRUE(cost->Evaluate(params, r.data(), nullptr));
+  EXPECT_LT(r.norm(), 1e-7);
+  EXPECT_GT((th[0] - 2.0 * th[1] + th[2]).norm() * 3600.0 / 50.0, 0.05);  // a θ second difference: 0.075
+  // Its Jacobians agree with central differences.
+  double jacobian[3][9];
+  double* jacobians[] = {jacobian[0], jacobian[1], jacobian[2]};
+  ASSERT_TRUE(cost->Evaluate(params, r.data(), jacobians));
+  for (int block = 0; block < 3; ++block) {
+    for (int i = 0; i < 3; ++i) {
+      Eigen::Vector3d plus[3] = {th[0], th[1], th[2]}, minus[3] = {th[0], th[1], th[2]};
+      plus[block][i] += 1e-6;
+      minus[block][i] -= 1e-6;
+      const double* p_params[] = {plus[0].data(), plus[1].data(), plus[2].data()};
+      const double* m_params[] = {minus[0].data(), minus[1].data(), minus[2].data()};
+      Eigen::Vector3d rp, rm;
+      ASSERT_TRUE(cost->Evaluate(p_params, rp.data(), nullptr));
+      ASSERT_TRUE(cost->Evaluate(m_params, rm.data(), nullptr));
+      const Eigen::Vector3d numeric = (rp - rm) / 2e-6;
+      for (int row = 0; row < 3; ++row) {
+        EXPECT_NEAR(jacobian[block][row * 3 + i], numeric[row], 1e-4 * (1.0 + std::abs(numeric[row])));
+      }
+    }
+  }
 }
 
 TEST(SoSo3Jacobians, MatchFiniteDifferences) {
