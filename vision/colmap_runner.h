@@ -53,10 +53,10 @@ struct ColmapRunnerOptions {
   // Mapper thresholds. COLMAP's defaults (16 deg, 100, 30, 1.5 deg, 1.5 deg) suit wide-baseline
   // photo collections; a camera walking forward has little parallax between neighbouring
   // frames, so the defaults here are looser (sfm-lund: 21/29 registered with COLMAP's
-  // triangulation angles, 29/29 with these). The initial-pair angle stays COLMAP's 16°: lower
-  // values gave twisted models more often on a 2 s synthetic clip (docs/camera-trajectory.md),
-  // and COLMAP halves it by itself when no pair qualifies (Lund: 29/29 either way).
-  double init_min_tri_angle_deg = 16.0;  // deg, min triangulation angle of the initial pair
+  // triangulation angles, 29/29 with these). The initial-pair angle is 4°: at COLMAP's 16° the
+  // Lund mapper sometimes finds no initial pair at all (exit 1), and no angle avoids the
+  // occasional twisted model of a short synthetic clip (docs/camera-trajectory.md).
+  double init_min_tri_angle_deg = 4.0;   // deg, min triangulation angle of the initial pair
   int init_min_num_inliers = 50;         // matches, min inliers of the initial pair
   int abs_pose_min_num_inliers = 15;     // matches, min 2D-3D inliers to register an image
   double tri_min_angle_deg = 0.5;        // deg, min angle to triangulate a new point
