@@ -125,6 +125,27 @@ void ThrowIfNoDetections(const std::vector<FrameDetections>& frames,
                    " frames: nothing to associate");
 }
 
+namespace {
+
+// InputError naming the camera or the wearer whose per-frame arrays are not num_frames long.
+void CheckFrameCounts(int num_frames, const std::vector<WearerJoints>& wearers,
+                      const AssociationCamera& camera) {
+  if (static_cast<int>(camera.cam_from_world.size()) != num_frames ||
+      static_cast<int>(camera.valid.size()) != num_frames) {
+    throw InputError("camera", camera.cam_from_world.size(), " camera poses, expected ",
+                     num_frames, " (one per video frame)");
+  }
+  for (const WearerJoints& w : wearers) {
+    if (static_cast<int>(w.joints_in_world.size()) != num_frames ||
+        static_cast<int>(w.valid.size()) != num_frames) {
+      throw InputError(w.person, w.joints_in_world.size(), " frames of joints, expected ",
+                       num_frames, " (one per video frame)");
+    }
+  }
+}
+
+}  // namespace
+
 AssociateStageOutput AssociateDetections(const std::vector<FrameDetections>& frames,
                                          KeypointFormat format,
                                          const std::vector<WearerJoints>& wearers,
@@ -134,17 +155,7 @@ AssociateStageOutput AssociateDetections(const std::vector<FrameDetections>& fra
   VIPCAP_CHECK(options.Check(&problem), "AssociateStageOptions: ", problem);
   const int N = static_cast<int>(frames.size());
   const int W = static_cast<int>(wearers.size());
-  if (static_cast<int>(camera.cam_from_world.size()) != N ||
-      static_cast<int>(camera.valid.size()) != N) {
-    throw InputError("camera", camera.cam_from_world.size(), " camera poses, expected ", N,
-                     " (one per video frame)");
-  }
-  for (const WearerJoints& w : wearers) {
-    if (static_cast<int>(w.joints_in_world.size()) != N || static_cast<int>(w.valid.size()) != N) {
-      throw InputError(w.person, w.joints_in_world.size(), " frames of joints, expected ", N,
-                       " (one per video frame)");
-    }
-  }
+  CheckFrameCounts(N, wearers, camera);
 
   AssociateStageOutput out;
   AssociateStageSummary& summary = out.summary;
@@ -449,15 +460,13 @@ RotationSearchResult SearchWorldFromTrajectory(const std::vector<FrameDetections
   VIPCAP_CHECK(options.Check(), "invalid RotationSearchOptions");
   VIPCAP_CHECK(costs.Check(), "invalid AssociationOptions");
   const int N = static_cast<int>(frames.size());
-  VIPCAP_CHECK(static_cast<int>(camera.cam_from_world.size()) == N &&
-                   static_cast<int>(camera.valid.size()) == N,
-               "camera: ", camera.cam_from_world.size(), " poses for ", N, " frames");
+  CheckFrameCounts(N, wearers, camera);
   // Frames with a camera, a detection and at least one wearer.
   std::vector<int> usable;
   for (int f = 0; f < N; ++f) {
     if (!camera.valid[f] || frames[f].people.empty()) continue;
     bool any = false;
-    for (const WearerJoints& w : wearers) any = any || (f < static_cast<int>(w.valid.size()) && w.valid[f]);
+    for (const WearerJoints& w : wearers) any = any || w.valid[f];
     if (any) usable.push_back(f);
   }
   if (usable.empty()) {

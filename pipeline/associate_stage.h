@@ -84,8 +84,8 @@ struct RotationSearchResult {
   std::string BriefReport() const;
 };
 
-// frames, wearers and camera as for AssociateDetections. InputError when no frame has a camera,
-// a detection and a wearer to score.
+// frames, wearers and camera as for AssociateDetections (the same InputError on mismatched
+// frame counts). InputError when no frame has a camera, a detection and a wearer to score.
 RotationSearchResult SearchWorldFromTrajectory(const std::vector<FrameDetections>& frames,
                                                KeypointFormat format,
                                                const std::vector<WearerJoints>& wearers,

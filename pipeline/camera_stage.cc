@@ -2,7 +2,6 @@
 #include "pipeline/camera_stage.h"
 
 #include <algorithm>
-#include <iostream>
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -316,7 +315,7 @@ CameraStageOutput RunCameraStage(const Capture& capture, const CameraStageOption
         s.note = StrCat("warning: COLMAP's model disagrees with the board (Sim(3) RMSE ",
                         s.alignment_rmse_m, " m on a path of ", 2.0 * extent,
                         " m): likely a twisted reconstruction; re-run with a fresh --work folder");
-        std::cerr << "[camera] " << s.note << "\n";
+        Progress::Message("camera", s.note, /*quiet=*/false);  // a warning: even when quiet
       }
       // x_c = R x_colmap + t, x_colmap = (x_w − T)/s R_Sᵀ  ⇒  R' = R R_Sᵀ, t' = s t − R' T.
       for (int f = 0; f < t.num_frames(); ++f) {

@@ -233,14 +233,13 @@ FusionStageOutput RunFusionStage(const Capture& capture,
     if (any) {
       out.first_solve = out.fusion.summary;
       out.solved_twice = true;
-      for (size_t p = 0; p < persons.size(); ++p) {
-        persons[p].initial = out.fusion.states[p];
-        for (size_t i = 0; i < to_fit.size(); ++i) {
-          const ShapeFitPersonResult& r = out.shape.persons[i];
-          if (to_fit[i] != static_cast<int>(p) || !r.estimated) continue;
-          for (int t = 0; t < persons[p].initial.num_frames; ++t) {
-            Eigen::Map<Eigen::Vector3d>(persons[p].initial.trans_at(t)) += r.offset;
-          }
+      for (size_t p = 0; p < persons.size(); ++p) persons[p].initial = out.fusion.states[p];
+      for (size_t i = 0; i < to_fit.size(); ++i) {
+        const ShapeFitPersonResult& r = out.shape.persons[i];
+        if (!r.estimated) continue;
+        BodySequence& initial = persons[to_fit[i]].initial;
+        for (int t = 0; t < initial.num_frames; ++t) {
+          Eigen::Map<Eigen::Vector3d>(initial.trans_at(t)) += r.offset;
         }
       }
       Progress::Message(kStage, "solving again with the estimated shape(s)", quiet);

@@ -97,12 +97,13 @@ TEST(AssociationTest, ProjectWearerFrameByHand) {
   EXPECT_FALSE(ProjectWearerFrame(joints, k, cam_from_world, options).InView());
 }
 
-// Brute force over all assignments of tracklets to wearers (or none).
-double BestObjective(const std::vector<Tracklet>& tracklets, const Eigen::MatrixXd& cost,
-                     const AssociationOptions& options, std::vector<int>* owner, int t) {
-  if (t == static_cast<int>(tracklets.size())) {
-    return AssignmentObjective(tracklets, cost, *owner, options);
-  }
+// Brute force over all feasible assignments of tracklets to wearers (or none): the best
+// objective(owner), eligibility from cost.
+template <typename Objective>
+double BestOver(const std::vector<Tracklet>& tracklets, const Eigen::MatrixXd& cost,
+                const AssociationOptions& options, const Objective& objective,
+                std::vector<int>* owner, int t) {
+  if (t == static_cast<int>(tracklets.size())) return objective(*owner);
   double best = -kInf;
   for (int w = -1; w < cost.cols(); ++w) {
     if (w >= 0) {
@@ -116,10 +117,18 @@ double BestObjective(const std::vector<Tracklet>& tracklets, const Eigen::Matrix
       if (clash) continue;
     }
     (*owner)[t] = w;
-    best = std::max(best, BestObjective(tracklets, cost, options, owner, t + 1));
+    best = std::max(best, BestOver(tracklets, cost, options, objective, owner, t + 1));
   }
   (*owner)[t] = -1;
   return best;
+}
+
+double BestObjective(const std::vector<Tracklet>& tracklets, const Eigen::MatrixXd& cost,
+                     const AssociationOptions& options, std::vector<int>* owner, int t) {
+  const auto objective = [&](const std::vector<int>& o) {
+    return AssignmentObjective(tracklets, cost, o, options);
+  };
+  return BestOver(tracklets, cost, options, objective, owner, t);
 }
 
 void ExpectFeasible(const std::vector<Tracklet>& tracklets, const Eigen::MatrixXd& cost,
@@ -588,26 +597,10 @@ double BestObjectiveWithContinuity(const std::vector<Tracklet>& tracklets,
                                    const TrackletEvidence& evidence,
                                    const AssociationOptions& options, std::vector<int>* owner,
                                    int t) {
-  if (t == static_cast<int>(tracklets.size())) {
-    return AssignmentObjective(tracklets, evidence, *owner, options);
-  }
-  double best = -kInf;
-  for (int w = -1; w < evidence.cost.cols(); ++w) {
-    if (w >= 0) {
-      if (!(evidence.cost(t, w) < options.max_cost)) continue;
-      bool clash = false;
-      for (int o = 0; o < t; ++o) {
-        clash = clash ||
-                ((*owner)[o] == w && !(tracklets[o].last_frame() < tracklets[t].first_frame() ||
-                                       tracklets[t].last_frame() < tracklets[o].first_frame()));
-      }
-      if (clash) continue;
-    }
-    (*owner)[t] = w;
-    best = std::max(best, BestObjectiveWithContinuity(tracklets, evidence, options, owner, t + 1));
-  }
-  (*owner)[t] = -1;
-  return best;
+  const auto objective = [&](const std::vector<int>& o) {
+    return AssignmentObjective(tracklets, evidence, o, options);
+  };
+  return BestOver(tracklets, evidence.cost, options, objective, owner, t);
 }
 
 TEST(AssociationTest, AssignmentWithContinuityAgainstBruteForce) {
