@@ -75,6 +75,109 @@ double RmsOfValid(const CameraTrajectoryFile& t) {
   return n > 0 ? std::sqrt(sum / n) : kNaN;
 }
 
+// The registered images of a COLMAP run as a trajectory in COLMAP's gauge (metric = false).
+CameraTrajectoryFile ColmapTrajectory(const Capture& capture, const CameraIntrinsics& cam,
+                                      const ColmapRunSummary& run,
+                                      const std::map<std::string, int>& frame_by_name) {
+  CameraTrajectoryFile t = EmptyTrajectory(capture, cam, "colmap");
+  for (const auto& entry : run.model.images) {
+    const ColmapImage& image = entry.second;
+    auto it = frame_by_name.find(fs::path(image.name).generic_string());
+    if (it == frame_by_name.end()) continue;  // an image in the folder that is no video frame
+    t.valid[it->second] = true;
+    t.cam_from_world[it->second] = image.cam_from_world().matrix();
+  }
+  t.metric = false;
+  return t;
+}
+
+// world_from_colmap fitted to the frames valid in both, and how well it fits.
+struct BoardAlignment {
+  Similarity3 world_from_colmap;
+  double rmse_m = 0.0;  // RMS of the aligned COLMAP centres against the board's (m)
+  double path_m = 0.0;  // extent of the board's centres: twice the largest distance to their mean
+  bool no_scale = false;  // the centres gave scale <= 0 (rmse_m = inf): the model is unusable
+  // A twisted COLMAP model (docs/camera-trajectory.md, "COLMAP in the test process") fits the
+  // board's centres to a large fraction of the path; a good one to millimetres.
+  bool Twisted(const CameraStageOptions& o) const {
+    return rmse_m > o.twisted_min_rmse_m && rmse_m > o.twisted_path_fraction * path_m;
+  }
+};
+
+// world_from_colmap: rotation from the orientations, scale and translation from the centres.
+// Umeyama on the centres alone (UmeyamaAlignment) leaves the rotation about the path's
+// direction to noise when the camera moves along a nearly straight arc: measured 124 deg
+// orientation error on a 2 s synthetic clip with a 2.9 cm centre fit. The orientations fix it:
+// R_colmap = R_apriltag · R_S for every frame, so R_S is the chordal mean of R_apriltagᵀ R_colmap
+// (SVD projection of their sum onto SO(3)); then, with y = R_S c_colmap,
+// s = Σ (y − ȳ)·(c − c̄) / Σ |y − ȳ|² and T = c̄ − s ȳ. InputError naming capture.json when
+// fewer than 3 frames are valid in both or their centres coincide; no_scale when s <= 0.
+BoardAlignment AlignToBoard(const CameraTrajectoryFile& t, const CameraTrajectoryFile& tags,
+                            const Capture& capture) {
+  std::vector<Eigen::Vector3d> src, dst;
+  Eigen::Matrix3d rotation_sum = Eigen::Matrix3d::Zero();
+  for (int f = 0; f < t.num_frames(); ++f) {
+    if (!t.valid[f] || !tags.valid[f]) continue;
+    const Eigen::Matrix4d& a = t.cam_from_world[f];
+    const Eigen::Matrix4d& b = tags.cam_from_world[f];
+    src.push_back(-a.topLeftCorner<3, 3>().transpose() * a.topRightCorner<3, 1>());
+    dst.push_back(-b.topLeftCorner<3, 3>().transpose() * b.topRightCorner<3, 1>());
+    rotation_sum += b.topLeftCorner<3, 3>().transpose() * a.topLeftCorner<3, 3>();
+  }
+  if (src.size() < 3) {
+    throw InputError(capture.ManifestPath(), "colmap: only ", src.size(),
+                     " frames have both a COLMAP and an AprilTag pose (need >= 3 to align)");
+  }
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(rotation_sum,
+                                              Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d flip = Eigen::Matrix3d::Identity();
+  flip(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
+  BoardAlignment fit;
+  Similarity3& sim = fit.world_from_colmap;
+  sim.rotation = svd.matrixU() * flip * svd.matrixV().transpose();
+  Eigen::Matrix3Xd S(3, src.size()), D(3, dst.size());
+  for (size_t i = 0; i < src.size(); ++i) {
+    S.col(i) = sim.rotation * src[i];
+    D.col(i) = dst[i];
+  }
+  const Eigen::Vector3d y_mean = S.rowwise().mean(), c_mean = D.rowwise().mean();
+  double extent = 0.0;
+  for (int i = 0; i < D.cols(); ++i) extent = std::max(extent, (D.col(i) - c_mean).norm());
+  fit.path_m = 2.0 * extent;
+  const double spread = (S.colwise() - y_mean).squaredNorm();
+  if (!(spread > 0.0)) {
+    throw InputError(capture.ManifestPath(),
+                     "colmap: the registered camera centres coincide (no scale to align)");
+  }
+  sim.scale = ((S.colwise() - y_mean).cwiseProduct(D.colwise() - c_mean)).sum() / spread;
+  if (!(sim.scale > 0.0)) {  // as bad as a model gets: the caller may map again
+    fit.rmse_m = std::numeric_limits<double>::infinity();
+    fit.no_scale = true;
+    return fit;
+  }
+  sim.translation = c_mean - sim.scale * y_mean;
+  for (size_t i = 0; i < src.size(); ++i) S.col(i) = src[i];
+  fit.rmse_m = AlignmentRmse(sim, S, D);
+  return fit;
+}
+
+// COLMAP poses into the world: x_c = R x_colmap + t, x_colmap = (x_w − T)/s R_Sᵀ  ⇒
+// R' = R R_Sᵀ, t' = s t − R' T; metric = true.
+void ApplyAlignment(const Similarity3& world_from_colmap, CameraTrajectoryFile* t) {
+  for (int f = 0; f < t->num_frames(); ++f) {
+    if (!t->valid[f]) continue;
+    const Eigen::Matrix4d a = t->cam_from_world[f];
+    const Eigen::Matrix3d R = a.topLeftCorner<3, 3>() * world_from_colmap.rotation.transpose();
+    const Eigen::Vector3d tr =
+        world_from_colmap.scale * a.topRightCorner<3, 1>() - R * world_from_colmap.translation;
+    Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+    m.topLeftCorner<3, 3>() = R;
+    m.topRightCorner<3, 1>() = tr;
+    t->cam_from_world[f] = m;
+  }
+  t->metric = true;
+}
+
 }  // namespace
 
 const char* CameraMethodName(CameraMethod method) {
@@ -111,6 +214,10 @@ bool CameraStageOptions::Check(std::string* problem) const {
       if (problem) *problem = "work_folder: required for colmap";
       return false;
     }
+    if (colmap_retries < 0 || !(twisted_min_rmse_m >= 0.0) || !(twisted_path_fraction >= 0.0)) {
+      if (problem) *problem = "colmap_retries, twisted_min_rmse_m, twisted_path_fraction: >= 0";
+      return false;
+    }
   }
   return true;
 }
@@ -120,7 +227,10 @@ std::string CameraStageSummary::BriefReport() const {
   s.precision(3);
   s << num_valid << "/" << num_frames << " frames valid";
   if (std::isfinite(rms_px)) s << ", RMS " << rms_px << " px";
-  if (colmap_registered > 0) s << ", " << colmap_registered << " registered by COLMAP";
+  if (colmap_registered > 0) {
+    s << ", " << colmap_registered << " registered by COLMAP";
+    if (colmap_mapper_runs > 1) s << " (best of " << colmap_mapper_runs << " mapper runs)";
+  }
   if (std::isfinite(alignment_rmse_m)) {
     s << ", Sim(3) to AprilTag over " << apriltag_valid << " frames: RMSE " << alignment_rmse_m
       << " m, scale " << alignment_scale;
@@ -243,97 +353,54 @@ CameraStageOutput RunCameraStage(const Capture& capture, const CameraStageOption
                           .generic_string()] = f;
       }
     }
-    const ColmapRunSummary run = RunColmap(image_folder, options.work_folder, colmap);
-    s.colmap_report = run.BriefReport();
-    CameraTrajectoryFile t = EmptyTrajectory(capture, cam, "colmap");
-    for (const auto& entry : run.model.images) {
-      const ColmapImage& image = entry.second;
-      auto it = frame_by_name.find(fs::path(image.name).generic_string());
-      if (it == frame_by_name.end()) continue;  // an image in the folder that is no video frame
-      t.valid[it->second] = true;
-      t.cam_from_world[it->second] = image.cam_from_world().matrix();
-      ++s.colmap_registered;
-    }
+    ColmapRunSummary run = RunColmap(image_folder, options.work_folder, colmap);
+    CameraTrajectoryFile t = ColmapTrajectory(capture, cam, run, frame_by_name);
+    s.colmap_mapper_runs = 1;
     if (!capture.board.empty()) {
       const CameraTrajectoryFile tags = RunAprilTagTrajectory(capture, options, quiet);
       s.apriltag_valid = tags.num_valid();
-      // world_from_colmap: rotation from the orientations, scale and translation from the
-      // centres. Umeyama on the centres alone (UmeyamaAlignment) leaves the rotation about the
-      // path's direction to noise when the camera moves along a nearly straight arc: measured
-      // 124 deg orientation error on a 2 s synthetic clip with a 2.9 cm centre fit. The
-      // orientations fix it: R_colmap = R_apriltag · R_S for every frame, so R_S is the chordal
-      // mean of R_apriltagᵀ R_colmap (SVD projection of their sum onto SO(3)); then, with
-      // y = R_S c_colmap, s = Σ (y − ȳ)·(c − c̄) / Σ |y − ȳ|² and T = c̄ − s ȳ.
-      std::vector<Eigen::Vector3d> src, dst;
-      Eigen::Matrix3d rotation_sum = Eigen::Matrix3d::Zero();
-      for (int f = 0; f < t.num_frames(); ++f) {
-        if (!t.valid[f] || !tags.valid[f]) continue;
-        const Eigen::Matrix4d& a = t.cam_from_world[f];
-        const Eigen::Matrix4d& b = tags.cam_from_world[f];
-        src.push_back(-a.topLeftCorner<3, 3>().transpose() * a.topRightCorner<3, 1>());
-        dst.push_back(-b.topLeftCorner<3, 3>().transpose() * b.topRightCorner<3, 1>());
-        rotation_sum += b.topLeftCorner<3, 3>().transpose() * a.topLeftCorner<3, 3>();
+      BoardAlignment fit = AlignToBoard(t, tags, capture);
+      // A twisted model: the mapper again on the same database with other random seeds (another
+      // initial pair); the best fit to the board is kept (docs/camera-trajectory.md).
+      for (int retry = 1; fit.Twisted(options) && retry <= options.colmap_retries; ++retry) {
+        Progress::Message("camera", StrCat("COLMAP's model disagrees with the board (Sim(3) RMSE ",
+                                           fit.rmse_m, " m on a path of ", fit.path_m,
+                                           " m): mapping again with random seed ",
+                                           colmap.random_seed + retry),
+                          quiet);
+        ColmapRunnerOptions again = colmap;
+        again.random_seed = colmap.random_seed + retry;
+        ColmapRunSummary rerun = RemapColmap(image_folder, options.work_folder, run,
+                                             StrCat("retry", retry), again);
+        CameraTrajectoryFile t2 = ColmapTrajectory(capture, cam, rerun, frame_by_name);
+        BoardAlignment fit2 = AlignToBoard(t2, tags, capture);
+        ++s.colmap_mapper_runs;
+        if (fit2.rmse_m < fit.rmse_m) {
+          run = std::move(rerun);
+          t = std::move(t2);
+          fit = fit2;
+        }
       }
-      if (src.size() < 3) {
-        throw InputError(capture.ManifestPath(), "colmap: only ", src.size(),
-                         " frames have both a COLMAP and an AprilTag pose (need >= 3 to align)");
+      if (fit.no_scale) {
+        throw InputError(capture.ManifestPath(), "colmap: the COLMAP and AprilTag centres do not "
+                         "agree (scale <= 0) in any of ", s.colmap_mapper_runs, " mapper runs");
       }
-      const Eigen::JacobiSVD<Eigen::Matrix3d> svd(rotation_sum,
-                                                  Eigen::ComputeFullU | Eigen::ComputeFullV);
-      Eigen::Matrix3d flip = Eigen::Matrix3d::Identity();
-      flip(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
-      Similarity3 world_from_colmap;
-      world_from_colmap.rotation = svd.matrixU() * flip * svd.matrixV().transpose();
-      Eigen::Matrix3Xd S(3, src.size()), D(3, dst.size());
-      for (size_t i = 0; i < src.size(); ++i) {
-        S.col(i) = world_from_colmap.rotation * src[i];
-        D.col(i) = dst[i];
-      }
-      const Eigen::Vector3d y_mean = S.rowwise().mean(), c_mean = D.rowwise().mean();
-      const double spread = (S.colwise() - y_mean).squaredNorm();
-      if (!(spread > 0.0)) {
-        throw InputError(capture.ManifestPath(),
-                         "colmap: the registered camera centres coincide (no scale to align)");
-      }
-      world_from_colmap.scale =
-          ((S.colwise() - y_mean).cwiseProduct(D.colwise() - c_mean)).sum() / spread;
-      if (!(world_from_colmap.scale > 0.0)) {
-        throw InputError(capture.ManifestPath(),
-                         "colmap: the COLMAP and AprilTag centres do not agree (scale <= 0)");
-      }
-      world_from_colmap.translation = c_mean - world_from_colmap.scale * y_mean;
-      for (size_t i = 0; i < src.size(); ++i) S.col(i) = src[i];
-      s.alignment_rmse_m = AlignmentRmse(world_from_colmap, S, D);
-      s.alignment_scale = world_from_colmap.scale;
-      // A twisted COLMAP model (docs/camera-trajectory.md, "COLMAP in the test process") fits
-      // the board's centres to a large fraction of the path; a good one to millimetres.
-      double extent = 0.0;
-      for (int i = 0; i < D.cols(); ++i) {
-        extent = std::max(extent, (D.col(i) - c_mean).norm());
-      }
-      if (s.alignment_rmse_m > 0.02 && s.alignment_rmse_m > 0.05 * 2.0 * extent) {
+      s.alignment_rmse_m = fit.rmse_m;
+      s.alignment_scale = fit.world_from_colmap.scale;
+      if (fit.Twisted(options)) {
         s.note = StrCat("warning: COLMAP's model disagrees with the board (Sim(3) RMSE ",
-                        s.alignment_rmse_m, " m on a path of ", 2.0 * extent,
-                        " m): likely a twisted reconstruction; re-run with a fresh --work folder");
+                        fit.rmse_m, " m on a path of ", fit.path_m, " m) after ",
+                        s.colmap_mapper_runs,
+                        " mapper runs: likely a twisted reconstruction; re-run with a fresh "
+                        "--work folder");
         Progress::Message("camera", s.note, /*quiet=*/false);  // a warning: even when quiet
       }
-      // x_c = R x_colmap + t, x_colmap = (x_w − T)/s R_Sᵀ  ⇒  R' = R R_Sᵀ, t' = s t − R' T.
-      for (int f = 0; f < t.num_frames(); ++f) {
-        if (!t.valid[f]) continue;
-        const Eigen::Matrix4d a = t.cam_from_world[f];
-        const Eigen::Matrix3d R = a.topLeftCorner<3, 3>() * world_from_colmap.rotation.transpose();
-        const Eigen::Vector3d tr =
-            world_from_colmap.scale * a.topRightCorner<3, 1>() - R * world_from_colmap.translation;
-        Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
-        m.topLeftCorner<3, 3>() = R;
-        m.topRightCorner<3, 1>() = tr;
-        t.cam_from_world[f] = m;
-      }
-      t.metric = true;
+      ApplyAlignment(fit.world_from_colmap, &t);
     } else {
-      t.metric = false;
       s.note = "not metric: poses in COLMAP's gauge (no board to align to)";
     }
+    s.colmap_report = run.BriefReport();
+    s.colmap_registered = t.num_valid();
     out.trajectory = std::move(t);
   }
   s.num_frames = out.trajectory.num_frames();

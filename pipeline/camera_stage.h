@@ -35,6 +35,14 @@ struct CameraStageOptions {
   ColmapRunnerOptions colmap;                     // COLMAP runner (known intrinsics set here)
   std::string work_folder;                        // COLMAP work folder (must not hold a run);
                                                   // required for kColmap
+  // COLMAP with a board: a model whose Sim(3) fit to the board's centres is worse than both
+  // twisted_min_rmse_m and twisted_path_fraction of the path's extent is "twisted" (a wrong
+  // initial pair: orientations ~125° off, docs/camera-trajectory.md). The mapper is then run
+  // again on the same database with random seeds +1, +2, ... (RemapColmap, folders
+  // <work>/retry<k>), up to colmap_retries times, until a model fits; the best fit is kept.
+  int colmap_retries = 2;
+  double twisted_min_rmse_m = 0.02;    // m
+  double twisted_path_fraction = 0.05;  // of the path's extent
   bool Check(std::string* problem = nullptr) const;
 };
 
@@ -44,6 +52,7 @@ struct CameraStageSummary {
   double rms_px = 0.0;          // RMS over valid frames of the per-frame RMS (px); NaN if none
   int apriltag_valid = 0;       // valid AprilTag frames (apriltag, or colmap with a board)
   int colmap_registered = 0;    // colmap: images in the model
+  int colmap_mapper_runs = 0;   // colmap: mapper runs (1 + retries of a twisted model)
   double alignment_rmse_m = 0;  // colmap with a board: Sim(3) centre residual (m), else NaN
   double alignment_scale = 0;   // colmap with a board: metres per COLMAP unit, else NaN
   std::string colmap_report;    // ColmapRunSummary::BriefReport() (colmap only)

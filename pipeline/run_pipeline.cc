@@ -180,6 +180,10 @@ void BindConfig(Binder& b, RunConfig& c) {
       d.Field("abs_pose_min_num_inliers", o.abs_pose_min_num_inliers, "2D-3D inliers to register an image");
       d.Field("min_registered_fraction", o.min_registered_fraction, "registered fraction below -> error");
       d.Field("num_threads", o.num_threads, "threads per COLMAP step (-1 = all cores)");
+      d.Field("random_seed", o.random_seed, "mapper RANSAC seed");
+      d.Field("retries", c.camera_stage.colmap_retries, "mapper re-runs (seed +1, +2, ...) of a twisted model");
+      d.Field("twisted_min_rmse_m", c.camera_stage.twisted_min_rmse_m, "board fit above this and ...");
+      d.Field("twisted_path_fraction", c.camera_stage.twisted_path_fraction, "... above this fraction of the path -> twisted");
     });
   });
   b.Section("inertial", [&](Binder& s) {

@@ -223,9 +223,10 @@ std::vector<std::string> ListImageFiles(const std::string& folder) {
   return out;
 }
 
-ColmapRunSummary RunColmap(const std::string& image_folder, const std::string& work_folder,
-                           const ColmapRunnerOptions& options) {
-  VIPCAP_CHECK(options.Check(), "invalid ColmapRunnerOptions");
+namespace {
+
+// The colmap executable, or an Error saying where it was looked for.
+std::string ColmapExecutableOrThrow(const ColmapRunnerOptions& options) {
   const std::string exe = FindExecutable(options.colmap);
   if (exe.empty()) {
     const char* path = std::getenv("PATH");
@@ -236,14 +237,91 @@ ColmapRunSummary RunColmap(const std::string& image_folder, const std::string& w
                        ": install COLMAP (Debian: apt install colmap) or set "
                        "ColmapRunnerOptions::colmap to its path"));
   }
+  return exe;
+}
+
+// The images of `image_folder`, or an InputError naming it.
+std::vector<std::string> InputImagesOrThrow(const std::string& image_folder) {
   std::error_code ec;
   if (!fs::is_directory(image_folder, ec)) {
     throw InputError(image_folder, "image folder does not exist");
   }
-  const std::vector<std::string> images = ListImageFiles(image_folder);
+  std::vector<std::string> images = ListImageFiles(image_folder);
   if (images.empty()) {
     throw InputError(image_folder, "no images (.jpg, .jpeg, .png, .tif, .tiff, .bmp) found");
   }
+  return images;
+}
+
+// Step 3, incremental mapping of `database` into `sparse` (known intrinsics held fixed in every
+// bundle adjustment), then the largest model read back into `summary` with the registration
+// check of RunColmap.
+void MapAndRead(const std::string& exe, const std::string& database,
+                const std::string& image_folder, const std::string& sparse,
+                const std::string& map_log, const std::vector<std::string>& images,
+                const ColmapRunnerOptions& options, ColmapRunSummary* summary) {
+  const auto num = [](double v) {
+    std::ostringstream out;
+    out << v;
+    return out.str();
+  };
+  std::vector<std::string> map = {
+      "--random_seed", std::to_string(options.random_seed),
+      "--database_path", database, "--image_path", image_folder, "--output_path", sparse,
+      "--Mapper.num_threads", std::to_string(options.mapper_num_threads),
+      "--Mapper.init_min_tri_angle", num(options.init_min_tri_angle_deg),
+      "--Mapper.init_min_num_inliers", std::to_string(options.init_min_num_inliers),
+      "--Mapper.abs_pose_min_num_inliers", std::to_string(options.abs_pose_min_num_inliers),
+      "--Mapper.tri_min_angle", num(options.tri_min_angle_deg),
+      "--Mapper.filter_min_tri_angle", num(options.filter_min_tri_angle_deg)};
+  if (options.known_intrinsics) {
+    map.insert(map.end(), {"--Mapper.ba_refine_focal_length", "0",
+                           "--Mapper.ba_refine_principal_point", "0",
+                           "--Mapper.ba_refine_extra_params", "0"});
+  }
+  summary->map_seconds = RunStep(exe, "mapper", map, map_log, options.quiet);
+
+  const std::vector<std::string> models = ListColmapModels(sparse);
+  if (models.empty()) {
+    throw Error(StrCat("colmap mapper reconstructed no model from ", images.size(),
+                       " images; see its log ", map_log));
+  }
+  summary->num_input_images = static_cast<int>(images.size());
+  summary->num_models = static_cast<int>(models.size());
+  summary->model = ReadLargestColmapModel(sparse);
+  summary->model_folder = summary->model.path;
+  summary->registered = summary->model.RegisteredImageNames();
+  summary->unregistered.clear();
+  const std::set<std::string> registered(summary->registered.begin(),
+                                         summary->registered.end());
+  for (const std::string& name : images) {
+    if (registered.count(name) == 0) summary->unregistered.push_back(name);
+  }
+  Progress::Message(kStage, summary->BriefReport(), options.quiet);
+
+  const double fraction =
+      static_cast<double>(summary->registered.size()) / static_cast<double>(images.size());
+  if (fraction < options.min_registered_fraction) {
+    std::string missing;
+    for (size_t i = 0; i < summary->unregistered.size() && i < 10; ++i) {
+      missing += (i ? ", " : "") + summary->unregistered[i];
+    }
+    if (summary->unregistered.size() > 10) missing += ", ...";
+    throw Error(StrCat("colmap registered only ", summary->registered.size(), " of ",
+                       images.size(), " images (", std::lround(100.0 * fraction), "% < minimum ",
+                       std::lround(100.0 * options.min_registered_fraction),
+                       "%); not registered: ", missing, "; see ", map_log));
+  }
+}
+
+}  // namespace
+
+ColmapRunSummary RunColmap(const std::string& image_folder, const std::string& work_folder,
+                           const ColmapRunnerOptions& options) {
+  VIPCAP_CHECK(options.Check(), "invalid ColmapRunnerOptions");
+  const std::string exe = ColmapExecutableOrThrow(options);
+  const std::vector<std::string> images = InputImagesOrThrow(image_folder);
+  std::error_code ec;
   const std::string database = work_folder + "/database.db";
   const std::string sparse = work_folder + "/sparse";
   const std::string logs = work_folder + "/logs";
@@ -291,55 +369,38 @@ ColmapRunSummary RunColmap(const std::string& image_folder, const std::string& w
   summary.match_seconds =
       RunStep(exe, matcher, match, logs + "/2_" + matcher + ".log", options.quiet);
 
-  // 3. Incremental mapping; known intrinsics are held fixed in every bundle adjustment.
-  const auto num = [](double v) {
-    std::ostringstream out;
-    out << v;
-    return out.str();
-  };
-  std::vector<std::string> map = {
-      "--database_path", database, "--image_path", image_folder, "--output_path", sparse,
-      "--Mapper.num_threads", std::to_string(options.mapper_num_threads), "--Mapper.init_min_tri_angle", num(options.init_min_tri_angle_deg),
-      "--Mapper.init_min_num_inliers", std::to_string(options.init_min_num_inliers),
-      "--Mapper.abs_pose_min_num_inliers", std::to_string(options.abs_pose_min_num_inliers),
-      "--Mapper.tri_min_angle", num(options.tri_min_angle_deg),
-      "--Mapper.filter_min_tri_angle", num(options.filter_min_tri_angle_deg)};
-  if (options.known_intrinsics) {
-    map.insert(map.end(), {"--Mapper.ba_refine_focal_length", "0",
-                           "--Mapper.ba_refine_principal_point", "0",
-                           "--Mapper.ba_refine_extra_params", "0"});
-  }
-  const std::string map_log = logs + "/3_mapper.log";
-  summary.map_seconds = RunStep(exe, "mapper", map, map_log, options.quiet);
+  // 3. Incremental mapping.
+  MapAndRead(exe, database, image_folder, sparse, logs + "/3_mapper.log", images, options,
+             &summary);
+  return summary;
+}
 
-  const std::vector<std::string> models = ListColmapModels(sparse);
-  if (models.empty()) {
-    throw Error(StrCat("colmap mapper reconstructed no model from ", images.size(),
-                       " images; see its log ", map_log));
+ColmapRunSummary RemapColmap(const std::string& image_folder, const std::string& work_folder,
+                             const ColmapRunSummary& previous, const std::string& name,
+                             const ColmapRunnerOptions& options) {
+  VIPCAP_CHECK(options.Check(), "invalid ColmapRunnerOptions");
+  VIPCAP_CHECK(!name.empty() && name.find('/') == std::string::npos, "RemapColmap: bad name '",
+               name, "'");
+  const std::string exe = ColmapExecutableOrThrow(options);
+  const std::vector<std::string> images = InputImagesOrThrow(image_folder);
+  const std::string database = work_folder + "/database.db";
+  std::error_code ec;
+  if (!fs::is_regular_file(database, ec)) {
+    throw InputError(work_folder, "holds no COLMAP database.db to map again");
   }
-  summary.num_models = static_cast<int>(models.size());
-  summary.model = ReadLargestColmapModel(sparse);
-  summary.model_folder = summary.model.path;
-  summary.registered = summary.model.RegisteredImageNames();
-  const std::set<std::string> registered(summary.registered.begin(), summary.registered.end());
-  for (const std::string& name : images) {
-    if (registered.count(name) == 0) summary.unregistered.push_back(name);
+  const std::string sparse = work_folder + "/" + name + "/sparse";
+  if (fs::exists(sparse, ec) && !fs::is_empty(sparse, ec)) {
+    throw InputError(sparse, "already holds a model; use another name");
   }
-  Progress::Message(kStage, summary.BriefReport(), options.quiet);
-
-  const double fraction =
-      static_cast<double>(summary.registered.size()) / static_cast<double>(images.size());
-  if (fraction < options.min_registered_fraction) {
-    std::string missing;
-    for (size_t i = 0; i < summary.unregistered.size() && i < 10; ++i) {
-      missing += (i ? ", " : "") + summary.unregistered[i];
-    }
-    if (summary.unregistered.size() > 10) missing += ", ...";
-    throw Error(StrCat("colmap registered only ", summary.registered.size(), " of ",
-                       images.size(), " images (", std::lround(100.0 * fraction), "% < minimum ",
-                       std::lround(100.0 * options.min_registered_fraction),
-                       "%); not registered: ", missing, "; see ", map_log));
+  fs::create_directories(sparse, ec);
+  if (ec || !fs::is_directory(sparse)) {
+    throw InputError(sparse, "cannot create the folder: ", ec.message());
   }
+  ColmapRunSummary summary;
+  summary.extract_seconds = previous.extract_seconds;
+  summary.match_seconds = previous.match_seconds;
+  MapAndRead(exe, database, image_folder, sparse, work_folder + "/logs/3_mapper_" + name + ".log",
+             images, options, &summary);
   return summary;
 }
 

@@ -6,6 +6,8 @@
 //   <work>/sparse/0, sparse/1, ...     mapper models (binary)
 //   <work>/logs/1_feature_extractor.log, 2_<matcher>.log, 3_mapper.log
 //                                      each step's command line and full stdout+stderr
+//   <work>/<name>/sparse, <work>/logs/3_mapper_<name>.log
+//                                      a second mapping of the same database (RemapColmap)
 // Progress (step names, times) goes to stderr unless quiet. COLMAP runs with
 // QT_QPA_PLATFORM=offscreen and use_gpu 0, so it needs neither a display nor CUDA.
 //
@@ -71,6 +73,9 @@ struct ColmapRunnerOptions {
   // the same model. The mapper is the cheap step on video clips (extraction and matching
   // dominate, docs/camera-trajectory.md).
   int mapper_num_threads = 1;
+  // The mapper's --random_seed (RANSAC draws). Another seed on the same database may choose
+  // another initial pair: how RemapColmap gets a second, independent model.
+  int random_seed = 0;
   bool quiet = false;                    // no progress on stderr
   bool Check() const;
 };
@@ -93,6 +98,15 @@ struct ColmapRunSummary {
 // .tiff/.bmp, any case) with `work_folder` as the work folder (created if needed).
 ColmapRunSummary RunColmap(const std::string& image_folder, const std::string& work_folder,
                            const ColmapRunnerOptions& options = {});
+
+// Runs the mapper alone again on the database of an earlier RunColmap in `work_folder`, with
+// `options` (typically another random_seed), into <work>/<name>/sparse, its log in
+// <work>/logs/3_mapper_<name>.log; reads the largest model with the same checks as RunColmap.
+// `previous` supplies the extraction and matching times reported. InputError when the work
+// folder holds no database.db or <name>/sparse already holds a model.
+ColmapRunSummary RemapColmap(const std::string& image_folder, const std::string& work_folder,
+                             const ColmapRunSummary& previous, const std::string& name,
+                             const ColmapRunnerOptions& options);
 
 // The executable `name` resolves to: itself if it contains '/', else the first executable
 // $PATH/<name>; empty if none.

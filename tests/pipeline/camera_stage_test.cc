@@ -278,6 +278,101 @@ TEST(CameraTrajectoryIoTest, MalformedNamesTheKey) {
 // reconstructs a twisted model (orientations ~125° off, centre fit 0.25 m; COLMAP's multi-
 // threaded matching is not deterministic): only with VIPCAP_SLOW_TESTS=1, and it may fail
 // (docs/camera-trajectory.md, "COLMAP in the test process").
+// A text model of the capture's frames as COLMAP would give it in its own gauge: world_from_colmap
+// = (scale 1/0.07, a rotation, an offset), and, when `twist_deg` != 0, every orientation turned
+// by that angle about one camera axis while the centres stay (a "twisted" model).
+void WriteGaugeModel(const Capture& capture, const std::vector<Eigen::Matrix4d>& cam_from_world,
+                     double twist_deg, const std::string& folder) {
+  const double s = 1.0 / 0.07;  // metres per COLMAP unit
+  const Eigen::Matrix3d Rg = Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.2, -1, 0.4).normalized())
+                                 .matrix();
+  const Eigen::Vector3d T(0.3, -1.2, 2.0);
+  const Eigen::Matrix3d Q =
+      Eigen::AngleAxisd(twist_deg * M_PI / 180.0, Eigen::Vector3d(0.3, 1, 0.1).normalized())
+          .matrix();
+  std::filesystem::create_directories(folder);
+  std::ofstream(folder + "/cameras.txt") << "1 PINHOLE 640 480 500 500 320 240\n";
+  std::ofstream(folder + "/points3D.txt");
+  std::ofstream images(folder + "/images.txt");
+  images.precision(17);
+  const std::string image_folder =
+      std::filesystem::path(capture.VideoFramePath(0)).parent_path().string();
+  for (int f = 0; f < static_cast<int>(cam_from_world.size()); ++f) {
+    const Eigen::Matrix3d R = cam_from_world[f].topLeftCorner<3, 3>();
+    const Eigen::Vector3d t = cam_from_world[f].topRightCorner<3, 1>();
+    const Eigen::Matrix3d R1 = R * Rg;  // cam_from_colmap: x = R (s Rg y + T) + t, over s
+    const Eigen::Vector3d c = -R1.transpose() * ((R * T + t) / s);
+    const Eigen::Matrix3d R2 = Q * R1;
+    const Eigen::Quaterniond q(R2);
+    const Eigen::Vector3d t2 = -R2 * c;
+    images << f + 1 << " " << q.w() << " " << q.x() << " " << q.y() << " " << q.z() << " "
+           << t2.x() << " " << t2.y() << " " << t2.z() << " 1 "
+           << std::filesystem::path(capture.VideoFramePath(f)).lexically_relative(image_folder)
+                  .generic_string()
+           << "\n\n";
+  }
+}
+
+TEST_F(CameraStageTest, TwistedColmapModelIsMappedAgain) {
+  // A fake colmap: the extractor creates the database, the mapper copies models/seed<N> (its
+  // --random_seed) into the output. Seeds 0 and 1 give twisted models, seed 2 the right one.
+  TempDir tmp;
+  const Capture capture = ReadCapture(*folder_);
+  const Result ref = ReadResult(capture.Resolve(capture.reference));
+  WriteGaugeModel(capture, ref.cam_poses, 125.0, tmp.File("models/seed0"));
+  WriteGaugeModel(capture, ref.cam_poses, 60.0, tmp.File("models/seed1"));
+  WriteGaugeModel(capture, ref.cam_poses, 0.0, tmp.File("models/seed2"));
+  const std::string fake = tmp.File("bin/colmap");
+  std::filesystem::create_directories(tmp.File("bin"));
+  std::ofstream(fake) << "#!/bin/sh\nprev=''; out=''; db=''; seed=0\n"
+                         "for a in \"$@\"; do\n"
+                         "  [ \"$prev\" = --output_path ] && out=\"$a\"\n"
+                         "  [ \"$prev\" = --database_path ] && db=\"$a\"\n"
+                         "  [ \"$prev\" = --random_seed ] && seed=\"$a\"\n"
+                         "  prev=\"$a\"\n"
+                         "done\n"
+                         "[ \"$1\" = feature_extractor ] && : > \"$db\"\n"
+                         "[ \"$1\" = mapper ] || exit 0\n"
+                         "mkdir -p \"$out/0\" && cp '" << tmp.File("models") << "'/seed$seed/* \"$out/0/\"\n";
+  std::filesystem::permissions(fake, std::filesystem::perms::owner_all);
+  CameraStageOptions o;
+  o.method = CameraMethod::kColmap;
+  o.colmap.colmap = fake;
+
+  // No retry: the 125 deg twist leaves no positive scale: an error naming the capture.
+  o.colmap_retries = 0;
+  o.work_folder = tmp.File("work0");
+  try {
+    RunCameraStage(capture, o, true);
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    ::vipcap::testing::ExpectContains(e.what(), {"capture.json", "scale <= 0", "1 mapper runs"});
+  }
+
+  // Two retries: seed 1 is twisted too, seed 2 fits; it is the one kept.
+  o.colmap_retries = 2;
+  o.work_folder = tmp.File("work2");
+  const CameraStageOutput out = RunCameraStage(capture, o, true);
+  EXPECT_EQ(out.summary.colmap_mapper_runs, 3) << out.summary.BriefReport();
+  EXPECT_LT(out.summary.alignment_rmse_m, 0.015) << out.summary.BriefReport();  // board noise
+  EXPECT_EQ(out.summary.note, "");
+  EXPECT_TRUE(out.trajectory.metric);
+  EXPECT_EQ(out.trajectory.num_valid(), out.trajectory.num_frames());
+  const UnalignedTrajectoryError direct = CompareUnaligned(out.trajectory, ref.cam_poses);
+  EXPECT_LT(direct.ate_rmse_m, 0.015);  // the board poses' own error (~6 mm on this clip)
+  EXPECT_LT(direct.rotation_rmse_deg, 0.5);
+  ::vipcap::testing::ExpectContains(::vipcap::testing::ReadFileBytes(tmp.File("work2/logs/3_mapper_retry2.log")),
+                                    {"--random_seed 2", tmp.File("work2/retry2/sparse")});
+  EXPECT_TRUE(std::filesystem::exists(tmp.File("work2/retry1/sparse/0/images.txt")));
+  // One retry: both models twisted; the one that fits at all (60 deg) is kept, with a warning.
+  o.colmap_retries = 1;
+  o.work_folder = tmp.File("work1");
+  const CameraStageOutput best = RunCameraStage(capture, o, true);
+  EXPECT_EQ(best.summary.colmap_mapper_runs, 2);
+  EXPECT_GT(best.summary.alignment_rmse_m, 0.05) << best.summary.BriefReport();
+  ::vipcap::testing::ExpectContains(best.summary.note, {"twisted", "after 2 mapper runs"});
+}
+
 TEST_F(CameraStageTest, ColmapAlignedToAprilTag) {
   if (std::getenv("VIPCAP_SLOW_TESTS") == nullptr || FindExecutable("colmap").empty()) {
     GTEST_SKIP() << "slow and not deterministic (COLMAP): set VIPCAP_SLOW_TESTS=1 (needs colmap "
