@@ -274,10 +274,6 @@ TEST(CameraTrajectoryIoTest, MalformedNamesTheKey) {
   ExpectReadError(good.substr(0, good.size() / 2), "invalid JSON");
 }
 
-// COLMAP takes ~75-140 s on these 20 frames with 2 cores, and on this clip it sometimes
-// reconstructs a twisted model (orientations ~125° off, centre fit 0.25 m; COLMAP's multi-
-// threaded matching is not deterministic): only with VIPCAP_SLOW_TESTS=1, and it may fail
-// (docs/camera-trajectory.md, "COLMAP in the test process").
 // A text model of the capture's frames as COLMAP would give it in its own gauge: world_from_colmap
 // = (scale 1/0.07, a rotation, an offset), and, when `twist_deg` != 0, every orientation turned
 // by that angle about one camera axis while the centres stay (a "twisted" model).
@@ -373,11 +369,14 @@ TEST_F(CameraStageTest, TwistedColmapModelIsMappedAgain) {
   ::vipcap::testing::ExpectContains(best.summary.note, {"twisted", "after 2 mapper runs"});
 }
 
+// COLMAP takes ~75-140 s on these 20 frames with 2 cores, and on this clip it sometimes
+// reconstructs a twisted model (orientations ~125° off, centre fit 0.25 m; COLMAP's multi-
+// threaded matching is not deterministic), which the stage maps again
+// (docs/camera-trajectory.md, "COLMAP in the test process").
 TEST_F(CameraStageTest, ColmapAlignedToAprilTag) {
-  if (std::getenv("VIPCAP_SLOW_TESTS") == nullptr || FindExecutable("colmap").empty()) {
-    GTEST_SKIP() << "slow and not deterministic (COLMAP): set VIPCAP_SLOW_TESTS=1 (needs colmap "
-                    "on PATH)";
-  }
+  // ~80 s. COLMAP's matching is multi-threaded and not deterministic; a twisted model of this
+  // clip (~1 in 6 mappings) is mapped again (CameraStageOptions::colmap_retries).
+  if (FindExecutable("colmap").empty()) GTEST_SKIP() << "colmap is not on PATH";
   TempDir tmp;
   const Capture capture = ReadCapture(*folder_);
   CameraStageOptions o;
