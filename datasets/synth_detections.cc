@@ -21,6 +21,7 @@
 #include <limits>
 
 #include "body/lbs.h"
+#include "body/surface_keypoints.h"
 #include "core/error.h"
 #include "datasets/synth_internal.h"
 
@@ -29,58 +30,6 @@ namespace vipcap {
 using namespace synth_internal;  // NOLINT
 
 namespace {
-
-int DominantJoint(const BodyModel& model, int v) {
-  int best = -1;
-  double w = -1.0;
-  for (const SkinInfluence& inf : model.influences(v)) {
-    if (inf.weight > w) {
-      w = inf.weight;
-      best = inf.joint;
-    }
-  }
-  return best;
-}
-
-// The vertex of `part` (dominant joint) maximising score(p) among those with accept(p), or −1.
-template <typename Accept, typename Score>
-int PickVertex(const BodyModel& model, int part, const Accept& accept, const Score& score) {
-  const RowMatrixX3d& T = model.data().v_template;
-  int best = -1;
-  double best_score = -std::numeric_limits<double>::infinity();
-  for (int v = 0; v < model.num_vertices(); ++v) {
-    if (DominantJoint(model, v) != part) continue;
-    const Eigen::Vector3d p = T.row(v).transpose();
-    if (!accept(p)) continue;
-    const double s = score(p);
-    if (s > best_score) {
-      best_score = s;
-      best = v;
-    }
-  }
-  return best;
-}
-
-struct PartBox {
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
-  Eigen::Vector3d hi = -lo;
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-};
-
-PartBox Box(const BodyModel& model, int part) {
-  PartBox b;
-  int n = 0;
-  for (int v = 0; v < model.num_vertices(); ++v) {
-    if (DominantJoint(model, v) != part) continue;
-    const Eigen::Vector3d p = model.data().v_template.row(v).transpose();
-    b.lo = b.lo.cwiseMin(p);
-    b.hi = b.hi.cwiseMax(p);
-    b.mean += p;
-    ++n;
-  }
-  if (n > 0) b.mean /= n;
-  return b;
-}
 
 // Pairs (right, left) of BODY_25 keypoints, by name.
 std::vector<std::pair<int, int>> Body25LeftRightPairs() {
@@ -164,56 +113,17 @@ class DepthRaster {
 }  // namespace
 
 std::vector<KeypointSource> SynthKeypointSources(const BodyModel& model, KeypointFormat format) {
-  const RowMatrixX3d& J = model.joint_template();
-  const Eigen::Vector3d head = J.row(kHead).transpose();
-  const PartBox head_box = Box(model, kHead);
-  const double H = head_box.hi.y() - head.y();               // head joint → crown (m)
-  const double hw = std::max(head_box.hi.x(), -head_box.lo.x());  // half width (m)
-  auto in_band = [&](const Eigen::Vector3d& p, double lo, double hi) {
-    return p.y() >= head.y() + lo * H && p.y() <= head.y() + hi * H;
-  };
   std::vector<KeypointSource> body25(kBody25NumKeypoints);
   const std::vector<std::string>& names = KeypointNames(KeypointFormat::kBody25);
   for (int k = 0; k < kBody25NumKeypoints; ++k) {
     body25[k].joint = KeypointToSmplJoint(KeypointFormat::kBody25, k);
     if (body25[k].joint >= 0) continue;
-    const std::string& name = names[k];
-    const double s = name[0] == 'L' ? 1.0 : -1.0;  // the body's left is +x
-    int v = -1, fallback = kHead;
-    if (name == "Nose") {
-      v = PickVertex(model, kHead,
-                     [&](const Eigen::Vector3d& p) { return in_band(p, 0.15, 0.5) && std::abs(p.x()) < 0.15 * hw; },
-                     [](const Eigen::Vector3d& p) { return p.z(); });
-    } else if (name == "LEye" || name == "REye") {
-      v = PickVertex(model, kHead,
-                     [&](const Eigen::Vector3d& p) {
-                       return in_band(p, 0.35, 0.6) && s * p.x() > 0.25 * hw && s * p.x() < 0.6 * hw;
-                     },
-                     [](const Eigen::Vector3d& p) { return p.z(); });
-    } else if (name == "LEar" || name == "REar") {
-      v = PickVertex(model, kHead, [&](const Eigen::Vector3d& p) { return in_band(p, 0.25, 0.55); },
-                     [&](const Eigen::Vector3d& p) {
-                       return s * p.x() - 0.5 * std::abs(p.z() - head_box.mean.z());
-                     });
-    } else if (name == "LHeel" || name == "RHeel") {
-      const int ankle = s > 0 ? kLeftAnkle : kRightAnkle;
-      fallback = ankle;
-      const PartBox box = Box(model, ankle);
-      v = PickVertex(model, ankle, [](const Eigen::Vector3d&) { return true; },
-                     [&](const Eigen::Vector3d& p) { return -p.z() - (p.y() - box.lo.y()); });
-    } else if (name == "LSmallToe" || name == "RSmallToe") {
-      const int toe = s > 0 ? kLeftFoot : kRightFoot;
-      fallback = toe;
-      const PartBox box = Box(model, toe);
-      v = PickVertex(model, toe, [](const Eigen::Vector3d&) { return true; },
-                     [&](const Eigen::Vector3d& p) {
-                       return p.z() + 0.6 * s * (p.x() - J(toe, 0)) - (p.y() - box.lo.y());
-                     });
-    }
+    const int v = SurfaceKeypointVertex(model, names[k]);  // body/surface_keypoints.h
     if (v >= 0) {
       body25[k].vertex = v;
     } else {
-      body25[k].joint = fallback;  // a model without such a surface: the nearest joint
+      // a model without such a surface: the nearest joint
+      body25[k].joint = SurfaceKeypointFallbackJoint(names[k]);
     }
   }
   if (format == KeypointFormat::kBody25) return body25;

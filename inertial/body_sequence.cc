@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "body/lbs.h"
+#include "body/surface_keypoints.h"
 #include "core/error.h"
 
 namespace vipcap {
@@ -42,19 +43,11 @@ BodySetup MakeBodySetup(const BodyModel& model, const std::vector<double>& betas
       for (int k : model.chain(s.bone)) setup.active[k] = true;
     }
   }
-  const BodyModelData& d = model.data();
   for (const BodySensor& s : sensors) {
     VIPCAP_CHECK(s.bone >= 0 && s.bone < J, "sensor '", s.name, "': bone ", s.bone);
     VIPCAP_CHECK(s.vertex >= 0 && s.vertex < model.num_vertices(), "sensor '", s.name,
                  "': vertex ", s.vertex);
-    Eigen::Vector3d v(d.v_template(s.vertex, 0), d.v_template(s.vertex, 1),
-                      d.v_template(s.vertex, 2));
-    for (int c = 0; c < 3; ++c) {
-      for (int b = 0; b < static_cast<int>(betas.size()); ++b) {
-        v[c] += d.shapedirs(3 * s.vertex + c, b) * betas[b];
-      }
-    }
-    setup.shaped_vertex.push_back(v);
+    setup.shaped_vertex.push_back(ShapedRestVertex(model, s.vertex, betas));
     std::vector<bool> depends(J, false);
     for (const SkinInfluence& inf : model.influences(s.vertex)) {
       for (int k : model.chain(inf.joint)) depends[k] = true;
