@@ -13,6 +13,7 @@
 #include "core/error.h"
 #include "core/progress.h"
 #include "core/rotation.h"
+#include "body/surface_keypoints.h"
 #include "fusion/camera_terms.h"
 #include "fusion/reprojection_cost.h"
 #include "fusion/state_frames.h"
@@ -44,10 +45,16 @@ class CompositeCallback : public ceres::EvaluationCallback {
   std::vector<KinematicsCache*> caches_;
 };
 
+struct SurfacePoint {
+  int joint;
+  Eigen::Vector3d offset;  // in joint's frame (rest pose: F^G-aligned), m
+};
+
 struct ReprojectionRecord {
   int person, video_frame, state_frame, joint;
   Eigen::Vector2d observed;
   double confidence;
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // in joint's frame: a surface keypoint
 };
 
 void SetCameraBlock(const Eigen::Matrix4d& cam_from_traj, double* block) {
@@ -215,6 +222,16 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
     VIPCAP_CHECK(static_cast<int>(p.state_frame.size()) == num_video &&
                      static_cast<int>(p.keypoints.size()) == num_video,
                  p.id, ": per-video-frame arrays must have ", num_video, " entries");
+    VIPCAP_CHECK(p.surface_keypoints.empty() ||
+                     static_cast<int>(p.surface_keypoints.size()) == num_video,
+                 p.id, ": surface_keypoints must be empty or have ", num_video, " entries");
+    for (const auto& k : p.surface_keypoints) {
+      VIPCAP_CHECK(k.rows() == 0 || k.rows() == static_cast<int>(p.surface_vertices.size()),
+                   p.id, ": surface_keypoints rows must match surface_vertices");
+    }
+    for (int v : p.surface_vertices) {
+      VIPCAP_CHECK(v >= 0 && v < p.setup->model->num_vertices(), p.id, ": surface vertex ", v);
+    }
   }
   const auto start = std::chrono::steady_clock::now();
   FusionOutput out;
@@ -328,6 +345,18 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
   std::array<double, 7> sim_block;
   SetSimBlock(summary.alignment.traj_from_world, sim_block.data());
 
+  // Surface keypoints as points fixed in their dominant joint's frame, at each person's shape.
+  std::vector<std::vector<SurfacePoint>> surface_points(P);
+  for (int p = 0; p < P; ++p) {
+    const BodySetup& setup = *persons[p].setup;
+    for (int v : persons[p].surface_vertices) {
+      const int j = DominantJoint(*setup.model, v);
+      const Eigen::Vector3d rest_joint(setup.rest_joints[3 * j], setup.rest_joints[3 * j + 1],
+                                       setup.rest_joints[3 * j + 2]);
+      surface_points[p].push_back({j, ShapedRestVertex(*setup.model, v, setup.betas) - rest_joint});
+    }
+  }
+
   // Reprojection records.
   std::vector<ReprojectionRecord> records;
   for (int p = 0; p < P; ++p) {
@@ -342,6 +371,16 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
         if (!px.allFinite()) continue;
         // Joints whose position no parameter moves are still informative (translation, camera).
         records.push_back({p, f, t, j, px, std::min(1.0, conf)});
+      }
+      if (f >= static_cast<int>(person.surface_keypoints.size())) continue;
+      const auto& surface = person.surface_keypoints[f];
+      for (int k = 0; k < surface.rows(); ++k) {
+        const double conf = surface(k, 2);
+        if (!(conf >= options.min_keypoint_confidence) || conf <= 0.0) continue;
+        const Eigen::Vector2d px(surface(k, 0), surface(k, 1));
+        if (!px.allFinite()) continue;
+        records.push_back({p, f, t, surface_points[p][k].joint, px, std::min(1.0, conf),
+                           surface_points[p][k].offset});
       }
     }
   }
@@ -392,7 +431,8 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
     ceres::ResidualBlockId id = AddReprojectionTerm(
         *caches[r.person], r.state_frame, r.joint, r.observed, r.confidence,
         options.reprojection_sigma_px, &camera.camera, new ceres::HuberLoss(huber),
-        &out.states[r.person], cam_blocks[r.video_frame].data(), sim_block.data(), &problem);
+        &out.states[r.person], cam_blocks[r.video_frame].data(), sim_block.data(), &problem,
+        r.offset);
     reprojection_ids.push_back(id);
     cam_used[r.video_frame] = true;
   }
@@ -473,7 +513,8 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
       }
       Eigen::Vector2d px;
       if (!ProjectWorld(camera.camera, cam_blocks[r.video_frame].data(), sim_block.data(),
-                        fk.joint_position[r.joint], &px)) {
+                        fk.joint_position[r.joint] + fk.world_rotation[r.joint] * r.offset,
+                        &px)) {
         continue;
       }
       const double e2 = (px - r.observed).squaredNorm();

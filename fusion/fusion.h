@@ -66,6 +66,13 @@ struct FusionPerson {
   std::vector<int> state_frame;       // per video frame: state frame at that time (−1: none)
   std::vector<JointMatrix24> keypoints;  // per video frame: the associated detection in SMPL
                                          // joint order (x px, y px, conf); conf 0 = none
+  // Surface keypoints (nose, eyes, ears, heels, small toes; body/surface_keypoints.h): the K
+  // vertices observed, and per video frame their detections (K × 3: x px, y px, conf; conf 0 =
+  // none), or empty (no frame has one). Each is reprojected as a point fixed in its vertex's
+  // dominant joint frame at the setup's shape: c_j + Rw_j (v(β) − J_j(β)); that joint must be
+  // active for the point to turn it (the head for the face).
+  std::vector<int> surface_vertices;
+  std::vector<Eigen::Matrix<double, Eigen::Dynamic, 3>> surface_keypoints;
 };
 
 struct FusionCamera {

@@ -6,26 +6,30 @@
 
 namespace vipcap {
 
-std::vector<int> ReprojectionCost::ChainJoints(const BodySetup& setup, int joint) {
+std::vector<int> ReprojectionCost::ChainJoints(const BodySetup& setup, int joint,
+                                               bool with_self) {
   VIPCAP_CHECK(joint >= 0 && joint < setup.model->num_joints(), "joint ", joint, " of ",
                setup.model->num_joints());
   std::vector<int> chain;
   for (int k : setup.model->chain(joint)) {
-    if (k != joint && setup.active[k]) chain.push_back(k);
+    if ((k != joint || with_self) && setup.active[k]) chain.push_back(k);
   }
   return chain;
 }
 
 ReprojectionCost::ReprojectionCost(const KinematicsCache* cache, int frame, int joint,
                                    const Eigen::Vector2d& observed_px, double weight,
-                                   double sigma_px, const CameraModel* camera, double min_depth)
+                                   double sigma_px, const CameraModel* camera,
+                                   const Eigen::Vector3d& offset_in_joint, double min_depth)
     : cache_(cache), frame_(frame), joint_(joint), observed_(observed_px),
-      scale_(std::sqrt(weight) / sigma_px), camera_(camera), min_depth_(min_depth) {
+      offset_(offset_in_joint), scale_(std::sqrt(weight) / sigma_px), camera_(camera),
+      min_depth_(min_depth) {
   VIPCAP_CHECK(weight >= 0.0 && sigma_px > 0.0, "ReprojectionCost: weight ", weight,
                ", sigma_px ", sigma_px);
   VIPCAP_CHECK(camera != nullptr, "ReprojectionCost: null camera");
   set_num_residuals(2);
-  for (int k : ChainJoints(cache->setup(), joint)) {
+  VIPCAP_CHECK(offset_in_joint.allFinite(), "ReprojectionCost: non-finite offset");
+  for (int k : ChainJoints(cache->setup(), joint, !offset_in_joint.isZero(0.0))) {
     refs_.push_back({frame, k});
     mutable_parameter_block_sizes()->push_back(3);
   }
@@ -50,7 +54,7 @@ bool ReprojectionCost::Evaluate(double const* const* parameters, double* residua
   }
   FrameKinematics scratch;
   const FrameKinematics& k = cache_->Get(frame_, refs_, parameters, need_body_j, &scratch);
-  const Eigen::Vector3d& c = k.joint_position[joint_];
+  const Eigen::Vector3d c = k.joint_position[joint_] + k.world_rotation[joint_] * offset_;
   if (!need_j) {
     ReprojectWorldPoint(*camera_, cam, sim, c, observed_, scale_, min_depth_, residuals);
     return true;
@@ -95,10 +99,12 @@ ceres::ResidualBlockId AddReprojectionTerm(const KinematicsCache& cache, int fra
                                            const Eigen::Vector2d& observed_px, double weight,
                                            double sigma_px, const CameraModel* camera,
                                            ceres::LossFunction* loss, BodySequence* state,
-                                           double* cam, double* sim, ceres::Problem* problem) {
+                                           double* cam, double* sim, ceres::Problem* problem,
+                                           const Eigen::Vector3d& offset_in_joint) {
   VIPCAP_CHECK(frame >= 0 && frame < state->num_frames, "frame ", frame, " of ",
                state->num_frames);
-  auto* cost = new ReprojectionCost(&cache, frame, joint, observed_px, weight, sigma_px, camera);
+  auto* cost = new ReprojectionCost(&cache, frame, joint, observed_px, weight, sigma_px, camera,
+                                    offset_in_joint);
   std::vector<double*> blocks;
   for (const KinematicsCache::BlockRef& r : cost->blocks()) {
     blocks.push_back(r.joint < 0 ? state->trans_at(r.frame) : state->joint_at(r.frame, r.joint));

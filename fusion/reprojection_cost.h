@@ -10,6 +10,8 @@
 //   r = √w · (Project(x_in_cam) − observed_px) / σ_px,
 //   x_in_cam = Exp(ω) (s Exp(φ) c_j + u) + t,   c_j = FrameKinematics::joint_position[joint] (m,
 //   F^G, translation included), Project = CameraModel::Project (fusion/camera_model.h).
+//   A surface point instead of the joint: p = c_j + Rw_j o (o fixed in joint j's frame); it moves
+//   rigidly with joint j, so ∂p/∂θ_k = −Hat(p − c_k) W_k for k on the chain *including* j.
 // Body Jacobian (inertial/body_kinematics.h): perturbing θ_k rotates the joints below k about
 // c_k by ω_k = W_k δ, so ∂c_j/∂θ_k = −Hat(c_j − c_k) W_k for the active proper ancestors k of
 // joint (θ_joint itself does not move c_j), ∂c_j/∂trans = I. The 2×16 derivative of the pixel
@@ -69,23 +71,29 @@ bool ReprojectWorldPoint(const CameraModel& camera, const T* cam, const T* sim,
 class ReprojectionCost : public ceres::CostFunction {
  public:
   // weight: w ≥ 0 (e.g. the detection's confidence); sigma_px > 0. camera must outlive the cost.
+  // offset_in_joint (m): the point observed is c_joint + Rw_joint · offset, a point moving
+  // rigidly with joint's frame (a surface keypoint, body/surface_keypoints.h); zero: the joint.
   ReprojectionCost(const KinematicsCache* cache, int frame, int joint,
                    const Eigen::Vector2d& observed_px, double weight, double sigma_px,
-                   const CameraModel* camera, double min_depth = kDefaultMinDepthM);
-  // Parameter blocks, in order: the joint blocks of ChainJoints(setup, joint) at `frame` (3
-  // each), the frame's translation (3), cam (6), sim (7).
+                   const CameraModel* camera,
+                   const Eigen::Vector3d& offset_in_joint = Eigen::Vector3d::Zero(),
+                   double min_depth = kDefaultMinDepthM);
+  // Parameter blocks, in order: the joint blocks of ChainJoints(setup, joint, with offset) at
+  // `frame` (3 each), the frame's translation (3), cam (6), sim (7).
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
   // The kinematics blocks (chain joints, then translation as joint −1), in parameter order;
   // KinematicsCache::Get() is fed these with the leading parameters; cam and sim follow them.
   const std::vector<KinematicsCache::BlockRef>& blocks() const { return refs_; }
-  // The active proper ancestors of joint (root first): the joints whose rotation moves c_j.
-  static std::vector<int> ChainJoints(const BodySetup& setup, int joint);
+  // The active proper ancestors of joint (root first): the joints whose rotation moves c_j;
+  // and joint itself when active and `with_self` (a point offset from c_j also turns with θ_j).
+  static std::vector<int> ChainJoints(const BodySetup& setup, int joint, bool with_self = false);
 
  private:
   const KinematicsCache* cache_;
   int frame_, joint_;
   Eigen::Vector2d observed_;
+  Eigen::Vector3d offset_;  // in joint_'s frame (m)
   double scale_;  // √w / σ_px
   const CameraModel* camera_;
   double min_depth_;
@@ -95,11 +103,14 @@ class ReprojectionCost : public ceres::CostFunction {
 // Adds a ReprojectionCost with the blocks from the state (the frame's chain joints and
 // translation), cam (6) and sim (7). The problem must have the cache as evaluation callback
 // (or the state must not move between Get() calls; see KinematicsCache).
+// offset_in_joint as in ReprojectionCost.
 ceres::ResidualBlockId AddReprojectionTerm(const KinematicsCache& cache, int frame, int joint,
                                            const Eigen::Vector2d& observed_px, double weight,
                                            double sigma_px, const CameraModel* camera,
                                            ceres::LossFunction* loss, BodySequence* state,
-                                           double* cam, double* sim, ceres::Problem* problem);
+                                           double* cam, double* sim, ceres::Problem* problem,
+                                           const Eigen::Vector3d& offset_in_joint =
+                                               Eigen::Vector3d::Zero());
 
 // Autodiff twin over (pose 72, trans 3, betas num_betas, cam 6, sim 7), evaluating the body with
 // body/lbs.h (RestJoints from betas, WorldFromJoint): for the tests and for shape (β) steps.
@@ -112,6 +123,7 @@ struct ReprojectionTwin {
   double scale;
   const CameraModel* camera;
   double min_depth = kDefaultMinDepthM;
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // in joint's frame (ReprojectionCost's)
 
   template <typename T>
   bool operator()(const T* pose, const T* trans, const T* betas, const T* cam, const T* sim,
@@ -119,7 +131,8 @@ struct ReprojectionTwin {
     std::vector<T> rest(3 * model->num_joints());
     RestJoints(*model, betas, num_betas, rest.data());
     const RigidTransform<T> w = WorldFromJoint(*model, joint, pose, rest.data(), trans);
-    ReprojectWorldPoint(*camera, cam, sim, w.translation, observed, scale, min_depth, residual);
+    const Vec3<T> point = w.translation + w.rotation * offset.cast<T>();
+    ReprojectWorldPoint(*camera, cam, sim, point, observed, scale, min_depth, residual);
     return true;
   }
   // The form ceres::DynamicAutoDiffCostFunction calls.

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "body/surface_keypoints.h"
 #include "core/error.h"
 #include "core/progress.h"
 #include "inertial/pose_prior.h"
@@ -59,7 +60,27 @@ bool FusionStageOptions::Check(std::string* problem) const {
     if (problem) *problem = "shape." + sub;
     return false;
   }
+  for (const std::string& name : SurfaceKeypointNames(surface_keypoints)) {
+    if (SurfaceKeypointFallbackJoint(name) < 0) {
+      if (problem) *problem = "surface_keypoints: '" + name + "' is no surface keypoint";
+      return false;
+    }
+  }
   return true;
+}
+
+std::vector<std::string> SurfaceKeypointNames(const std::string& list) {
+  std::vector<std::string> names;
+  std::string item;
+  for (size_t i = 0; i <= list.size(); ++i) {
+    if (i == list.size() || list[i] == ',') {
+      if (!item.empty()) names.push_back(item);
+      item.clear();
+    } else if (list[i] != ' ') {
+      item += list[i];
+    }
+  }
+  return names;
 }
 
 const char* ShapeSourceName(ShapeSource source) {
@@ -141,6 +162,15 @@ FusionStageOutput RunFusionStage(const Capture& capture,
   setups.reserve(inertial.size());
   std::vector<const WearerAssociation*> wearers;
   std::vector<std::vector<bool>> actives;  // per wearer: the fusion's active joints
+  // Surface keypoints of the detections' format: (row in the detection, name).
+  std::vector<std::pair<int, std::string>> surface_rows;
+  const std::vector<std::string> wanted = SurfaceKeypointNames(options.surface_keypoints);
+  const std::vector<std::string>& names = KeypointNames(association.source_format);
+  for (int k = 0; k < static_cast<int>(names.size()); ++k) {
+    if (std::find(wanted.begin(), wanted.end(), names[k]) != wanted.end()) {
+      surface_rows.push_back({k, names[k]});
+    }
+  }
   for (const InertialStageOutput* in : inertial) {
     const WearerAssociation* wa = nullptr;
     for (const WearerAssociation& w : association.wearers) {
@@ -159,6 +189,35 @@ FusionStageOutput RunFusionStage(const Capture& capture,
         for (int a = model.parent(j); a >= 0; a = model.parent(a)) active[a] = true;
       }
     }
+    // Surface keypoints the model has a vertex for; their joints become active where detected.
+    std::vector<int> surface_vertices, surface_rows_used;
+    for (const auto& [row, name] : surface_rows) {
+      const int v = SurfaceKeypointVertex(model, name);
+      if (v < 0) continue;
+      surface_vertices.push_back(v);
+      surface_rows_used.push_back(row);
+    }
+    std::vector<Eigen::Matrix<double, Eigen::Dynamic, 3>> surface_keypoints;
+    for (int f = 0; f < N && !surface_vertices.empty(); ++f) {
+      const int d = wa->detection[f];
+      if (d < 0 || d >= static_cast<int>(frames[f].people.size())) continue;
+      const KeypointMatrix& kp = frames[f].people[d].keypoints;
+      Eigen::Matrix<double, Eigen::Dynamic, 3> rows =
+          Eigen::Matrix<double, Eigen::Dynamic, 3>::Zero(surface_vertices.size(), 3);
+      bool any = false;
+      for (size_t i = 0; i < surface_vertices.size(); ++i) {
+        const int row = surface_rows_used[i];
+        if (row >= kp.rows() || !(kp(row, 2) > 0.0)) continue;
+        rows.row(i) = kp.row(row);
+        any = true;
+        for (int a = DominantJoint(model, surface_vertices[i]); a >= 0; a = model.parent(a)) {
+          active[a] = true;
+        }
+      }
+      if (!any) continue;
+      if (surface_keypoints.empty()) surface_keypoints.resize(N);
+      surface_keypoints[f] = rows;
+    }
     setups.push_back(MakeBodySetup(*in->setup.model, in->setup.betas, in->setup.sensors, active));
     actives.push_back(active);
     const int capture_index = FindCapturePerson(capture, in->person);
@@ -171,6 +230,8 @@ FusionStageOutput RunFusionStage(const Capture& capture,
     p.initial = in->state;
     const VideoSampling sampling =
         SampleVideoFrames(capture, in->first_frame_time_s, in->rate_hz, in->state.num_frames);
+    p.surface_vertices = std::move(surface_vertices);
+    p.surface_keypoints = std::move(surface_keypoints);
     p.state_frame.assign(N, -1);
     p.keypoints.assign(N, JointMatrix24::Zero());
     for (int f = 0; f < N; ++f) {

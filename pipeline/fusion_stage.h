@@ -49,11 +49,21 @@ struct FusionStageOptions {
   // Wearers without betas in capture.json: estimate β from the video (a shape fit and a second
   // fusion solve: about twice the fusion time). Off: β = 0 (the model's mean shape).
   bool estimate_shape = true;
+  // Detected surface keypoints also reprojected, as points on the head and feet (comma-separated
+  // OpenPose names: Nose, LEye, REye, LEar, REar, LHeel, RHeel, LSmallToe, RSmallToe;
+  // body/surface_keypoints.h); their joints become active. Empty: none. The feet by default:
+  // CMU bench 18.8 / 15.1 → 18.0 / 14.4 mm, demo 36.7 / 32.0 → 36.7 / 31.7. The face points
+  // help on CMU (all nine: 16.3 / 13.7) but pull the demo's neck off (40.3 / 34.9), so they are
+  // opt-in (docs/fusion.md, "Status").
+  std::string surface_keypoints = "LHeel,RHeel,LSmallToe,RSmallToe";
   // Its size and priors; the reprojection σ, Huber threshold, keypoint confidence and threads are
   // taken from `fusion` (the same 2D term as the fusion's).
   ShapeFitOptions shape;
   bool Check(std::string* problem = nullptr) const;
 };
+
+// FusionStageOptions::surface_keypoints split at commas (spaces dropped, empty items skipped).
+std::vector<std::string> SurfaceKeypointNames(const std::string& list);
 
 // Where a wearer's shape came from.
 enum class ShapeSource {

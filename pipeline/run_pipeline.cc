@@ -271,6 +271,8 @@ void BindConfig(Binder& b, RunConfig& c) {
     s.Field("multiplicative_rotation_steps", o.multiplicative_rotation_steps,
             "joint rotations step as Log(Exp(theta) Exp(delta))");
     s.Field("verbose", o.verbose, "one line per LM iteration on stderr");
+    s.Field("surface_keypoints", c.fusion.surface_keypoints,
+            "surface keypoints also reprojected (comma-separated OpenPose names; empty: none)");
     s.Field("estimate_shape", c.fusion.estimate_shape,
             "wearers without betas: estimate them from the video (a second solve)");
     s.Field("shape_num_betas", c.fusion.shape.num_betas, "betas estimated: the first K (-1 = all)");

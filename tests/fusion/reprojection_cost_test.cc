@@ -136,20 +136,60 @@ TEST(ReprojectionCost, HandComputedValue) {
   }
 }
 
+TEST(ReprojectionCost, SurfacePointHandComputedValue) {
+  const BodySetup& setup = SixSensorSetup();
+  const CameraModel camera = TestCamera(false);
+  BodySequence state(1);
+  const int head = 15;
+  ASSERT_TRUE(setup.active[head]);  // the head sensor
+  // The head turned 90° about y (its +z offset goes to +x); every other joint at zero, trans 0:
+  // p = J_head + R_y(90°) o.
+  Eigen::Map<Eigen::Vector3d>(state.joint_at(0, head)) = Eigen::Vector3d(0, M_PI / 2, 0);
+  KinematicsCache cache(setup, &state);
+  const Eigen::Vector3d offset(0.0, 0.05, 0.1);
+  const Eigen::Vector3d p =
+      Eigen::Map<const Eigen::Vector3d>(setup.rest_joints.data() + 3 * head) +
+      Eigen::Vector3d(0.1, 0.05, 0.0);
+  double sim[7] = {0, 0, 0, 0, 0, 0, 0};
+  double cam[6] = {0, 0, 0, 0, 0, 4.0};
+  const Eigen::Vector3d x = p + Eigen::Vector3d(0, 0, 4.0);
+  const Eigen::Vector2d expected(800.0 * x[0] / x[2] + 2.0 * x[1] / x[2] + 320.0,
+                                 780.0 * x[1] / x[2] + 240.0);
+  const Eigen::Vector2d observed(330.0, 150.0);
+  ReprojectionCost cost(&cache, 0, head, observed, 1.0, 2.0, &camera, offset);
+  // The head's own block is among the parameters (last before the translation).
+  ASSERT_GE(cost.blocks().size(), 2u);
+  EXPECT_EQ(cost.blocks()[cost.blocks().size() - 2].joint, head);
+  std::vector<double*> blocks = BlocksOf(cost, &state, cam, sim);
+  Eigen::Vector2d r;
+  ASSERT_TRUE(cost.Evaluate(blocks.data(), r.data(), nullptr));
+  EXPECT_LT((r - 0.5 * (expected - observed)).norm(), 1e-9) << r.transpose();
+  // Without the offset the head's rotation is no parameter of its own joint's position.
+  ReprojectionCost at_joint(&cache, 0, head, observed, 1.0, 2.0, &camera);
+  for (const auto& b : at_joint.blocks()) EXPECT_NE(b.joint, head);
+}
+
 TEST(ReprojectionCost, JacobianMatchesTwinAndFiniteDifferences) {
   const BodySetup& setup = SixSensorSetup();
   const BodyModel& model = *setup.model;
   const CameraModel camera = TestCamera(true);
   std::mt19937 rng(43);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  const int joints[] = {20, 15, 4, 0};
-  for (int trial = 0; trial < 4; ++trial) {
+  // Trials 4 and 5: surface points fixed in the head's and the left wrist's frames (the joint's
+  // own rotation then moves the point too).
+  const int joints[] = {20, 15, 4, 0, 15, 20};
+  const Eigen::Vector3d offsets[] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(),
+                                     Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(),
+                                     Eigen::Vector3d(0.01, 0.09, 0.11),
+                                     Eigen::Vector3d(0.07, -0.02, 0.03)};
+  for (int trial = 0; trial < 6; ++trial) {
     const int joint = joints[trial];
+    const Eigen::Vector3d& offset = offsets[trial];
     BodySequence state(3);
     const int t = 1;
     for (double& x : state.pose) x = 0.4 * u(rng);
     // One chain joint near π (the left shoulder for the wrist, spine for the head, ...).
-    const int near_pi = trial == 0 ? 16 : trial == 1 ? 9 : trial == 2 ? 1 : 0;
+    const int near_pi = trial == 0 || trial == 5 ? 16 : trial == 1 || trial == 4 ? 9 : trial == 2 ? 1 : 0;
     Eigen::Map<Eigen::Vector3d>(state.joint_at(t, near_pi)) = 3.1 * testing::RandomUnitVector(&rng);
     for (int c = 0; c < 3; ++c) state.trans_at(t)[c] = 0.3 * u(rng);
     KinematicsCache cache(setup, &state);
@@ -161,10 +201,14 @@ TEST(ReprojectionCost, JacobianMatchesTwinAndFiniteDifferences) {
     // Observation near the prediction (the residual is then a few pixels).
     FrameKinematics k;
     ComputeFrameKinematics(setup, state.pose_at(t), state.trans_at(t), false, &k);
-    const Eigen::Vector3d x_cam = CamFromWorldPoint(cam, sim, Eigen::Vector3d(k.joint_position[joint]));
+    const Eigen::Vector3d point = k.joint_position[joint] + k.world_rotation[joint] * offset;
+    const Eigen::Vector3d x_cam = CamFromWorldPoint(cam, sim, point);
     ASSERT_GT(x_cam.z(), 1.0);
     const Eigen::Vector2d observed = camera.Project(x_cam) + Eigen::Vector2d(3.0, -2.0);
-    ReprojectionCost cost(&cache, t, joint, observed, 0.8, 1.5, &camera);
+    ReprojectionCost cost(&cache, t, joint, observed, 0.8, 1.5, &camera, offset);
+    if (!offset.isZero() && setup.active[joint]) {
+      EXPECT_EQ(cost.blocks()[cost.blocks().size() - 2].joint, joint);  // its own rotation too
+    }
     std::vector<double*> blocks = BlocksOf(cost, &state, cam, sim);
     ceres::NumericDiffOptions nd;
     ceres::GradientChecker checker(&cost, static_cast<const std::vector<const ceres::Manifold*>*>(nullptr), nd);
@@ -173,6 +217,7 @@ TEST(ReprojectionCost, JacobianMatchesTwinAndFiniteDifferences) {
     // Twin over (pose 72, trans 3, betas 10, cam 6, sim 7).
     ReprojectionTwin twin{&model, joint, static_cast<int>(setup.betas.size()), observed,
                           std::sqrt(0.8) / 1.5, &camera};
+    twin.offset = offset;
     std::unique_ptr<ceres::CostFunction> twin_cost(ReprojectionTwin::Create(twin));
     const int B = static_cast<int>(setup.betas.size());
     std::vector<double> Jp(2 * 72), Jt(2 * 3), Jb(2 * B), Jc(2 * 6), Js(2 * 7);

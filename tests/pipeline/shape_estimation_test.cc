@@ -20,6 +20,7 @@
 #include "datasets/result.h"
 #include "datasets/synth.h"
 #include "pipeline/run_pipeline.h"
+#include "tests/pipeline/small_capture.h"
 #include "tests/test_util.h"
 
 namespace vipcap {
@@ -61,19 +62,8 @@ double MpjpeMm(const std::string& result_path, const std::string& reference_path
 }
 
 TEST(ShapeEstimationPipeline, CaptureWithoutBetasGetsEstimatedBetas) {
-  SynthOptions o;
-  o.motion = "builtin:walk";
-  o.people = 1;
-  o.bystanders = 0;
-  o.seconds = 2.0;
-  o.video_rate_hz = 15.0;
-  o.image_width = 320;
-  o.image_height = 240;
-  o.render_supersample = 1;
-  o.scene_texture_pixels = 128;
-  o.validation_sensors = false;
+  SynthOptions o = testing::SmallWalkCapture(5);
   o.betas_std = 1.0;
-  o.seed = 5;
   TempDir dir;
   const std::string folder = dir.File("capture");
   WriteSynthCapture(SynthesizeCapture(o), folder);
