@@ -19,6 +19,7 @@
 #include "datasets/evaluate_result.h"
 #include "datasets/synth.h"
 #include "tests/test_util.h"
+#include "tests/pipeline/small_capture.h"
 
 namespace vipcap {
 namespace {
@@ -30,19 +31,13 @@ using testing::TempDir;
 // association cannot tell a wearer from a bystander doing the same walk (docs/association.md,
 // "Limits"), and this file tests the fusion, not that.
 SynthOptions SmallTwoPersonCapture(uint64_t seed) {
-  SynthOptions o;
+  SynthOptions o = testing::CheapSmallCapture(seed);
   o.motion = "builtin:arm_raise";
   o.people = 2;
   o.bystanders = 2;
   o.noise = MakeNoiseProfile(SynthProfile::kRealistic);
   o.seconds = 2.5;
   o.video_rate_hz = 30.0;
-  o.image_width = 320;
-  o.image_height = 240;
-  o.render_supersample = 1;
-  o.scene_texture_pixels = 128;
-  o.validation_sensors = false;
-  o.seed = seed;
   return o;
 }
 
