@@ -238,6 +238,9 @@ void BindConfig(Binder& b, RunConfig& c) {
       d.Field("bridge_max_jump_cost", o.bridge_max_jump_cost,
               "gap filling: position jump allowed, in [0, 1]");
       d.Field("bridge_max_px", o.bridge_max_px, "gap filling: reprojection gate (px)");
+      d.Field("continuity_max_px", o.continuity_max_px, "2D continuity filling: gate per frame of gap (px; 0 = off)");
+      d.Field("continuity_ratio", o.continuity_ratio, "2D continuity: other detections this much further");
+      d.Field("continuity_min_keypoints", o.continuity_min_keypoints, "2D continuity: keypoints compared");
     });
   });
   b.Section("fusion", [&](Binder& s) {

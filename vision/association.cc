@@ -1,6 +1,7 @@
 #include "vision/association.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -99,7 +100,8 @@ bool AssociationOptions::Check() const {
          offset_scale_m > 0.0 && offset_depth_ratio >= 1.0 && offset_drift_mps >= 0.0 &&
          offset_end_frames >= 1 && frame_rate_hz > 0.0 && bridge_max_frames >= 0 &&
          bridge_max_gap_frames >= 0 && bridge_max_jump_cost >= 0.0 &&
-         bridge_max_jump_cost <= 1.0 && bridge_max_px > 0.0;
+         bridge_max_jump_cost <= 1.0 && bridge_max_px > 0.0 && continuity_max_px >= 0.0 &&
+         continuity_ratio > 1.0 && continuity_min_keypoints >= 1;
 }
 
 std::string AssociationSummary::BriefReport() const {
@@ -108,6 +110,9 @@ std::string AssociationSummary::BriefReport() const {
                 " (greedy) -> ", objective, " after ", num_exchange_rounds, " exchange rounds",
                 num_bridged_tracklets > 0
                     ? StrCat(", ", num_bridged_tracklets, " short tracklets by gap filling")
+                    : std::string(),
+                num_continued_tracklets > 0
+                    ? StrCat(", ", num_continued_tracklets, " by 2D continuity")
                     : std::string());
 }
 
@@ -974,6 +979,154 @@ int FillGaps(const DetectionSequence& detections, const std::vector<Tracklet>& t
   return filled;
 }
 
+// Median distance (px) between detection `a`'s keypoints and `b`'s (or, with `c`, the
+// interpolation (1 − s) b + s c), over the keypoints usable in all of them, taking `a` as it is
+// or mirrored left/right, whichever is nearer (OpenPose swaps the sides of a whole person);
+// kInf with fewer than `min_common` such keypoints. The median ignores a few outliers.
+double ContinuationDistance(const DetectionKeypoints& a, const DetectionKeypoints& b,
+                            const DetectionKeypoints* c, double s, int min_common,
+                            double min_confidence) {
+  static const std::array<int, kSmplNumJoints> kMirror = [] {
+    std::array<int, kSmplNumJoints> m;
+    for (int j = 0; j < kSmplNumJoints; ++j) m[j] = j;
+    const int pairs[][2] = {{kLeftHip, kRightHip},         {kLeftKnee, kRightKnee},
+                            {kLeftAnkle, kRightAnkle},     {kLeftFoot, kRightFoot},
+                            {kLeftCollar, kRightCollar},   {kLeftShoulder, kRightShoulder},
+                            {kLeftElbow, kRightElbow},     {kLeftWrist, kRightWrist},
+                            {kLeftHand, kRightHand}};
+    for (const auto& p : pairs) {
+      m[p[0]] = p[1];
+      m[p[1]] = p[0];
+    }
+    return m;
+  }();
+  double best = kInf;
+  for (bool mirrored : {false, true}) {
+    std::vector<double> d;
+    for (int j = 0; j < kSmplNumJoints && j < a.rows(); ++j) {
+      const int k = mirrored ? kMirror[j] : j;  // a's keypoint k is compared with joint j
+      if (!Usable(a, k, min_confidence) || !Usable(b, j, min_confidence)) continue;
+      if (c != nullptr && !Usable(*c, j, min_confidence)) continue;
+      double x = b(j, 0), y = b(j, 1);
+      if (c != nullptr) {
+        x = (1.0 - s) * x + s * (*c)(j, 0);
+        y = (1.0 - s) * y + s * (*c)(j, 1);
+      }
+      d.push_back(std::hypot(a(k, 0) - x, a(k, 1) - y));
+    }
+    if (static_cast<int>(d.size()) < min_common) continue;
+    std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+    best = std::min(best, d[d.size() / 2]);
+  }
+  return best;
+}
+
+// Pass 4 (AssociationOptions::continuity_*): gives unassigned short tracklets to the wearer whose
+// own detections they continue in the image, frame-disjoint from the wearer's (also inside the
+// span of one of its tracklets, which pass 3 excludes), with or without a camera. Repeats while
+// it fills something. Returns the number of tracklets filled.
+int FillByContinuity(const DetectionSequence& detections, const std::vector<Tracklet>& tracklets,
+                     int num_wearers, const AssociationOptions& options,
+                     std::vector<int>* owner_io) {
+  std::vector<int>& owner = *owner_io;
+  const int num_tracklets = static_cast<int>(tracklets.size());
+  const int num_frames = static_cast<int>(detections.size());
+  if (options.continuity_max_px <= 0.0 || options.bridge_max_frames <= 0 || num_wearers == 0) {
+    return 0;
+  }
+  const int reach = options.bridge_max_gap_frames + 1;
+  const int min_common = options.continuity_min_keypoints;
+  int filled = 0;
+  for (bool changed = true; changed;) {
+    changed = false;
+    // Each wearer's detection per frame (−1: none).
+    std::vector<std::vector<int>> mine(num_wearers, std::vector<int>(num_frames, -1));
+    for (int t = 0; t < num_tracklets; ++t) {
+      if (owner[t] < 0) continue;
+      for (int i = 0; i < tracklets[t].size(); ++i) {
+        mine[owner[t]][tracklets[t].frames[i]] = tracklets[t].detections[i];
+      }
+    }
+    // Whether detection (f, d) continues wearer w's detection at frame g (and h, when both:
+    // interpolated): +1 it does, unambiguously; 0 no evidence (too few keypoints in common);
+    // −1 it does not, or another detection of frame f continues it about as well.
+    const auto continues = [&](int w, int f, int d, int g, int h) {
+      const DetectionKeypoints& a = detections[f][d];
+      const DetectionKeypoints& b = detections[g][mine[w][g]];
+      const DetectionKeypoints* c = h >= 0 ? &detections[h][mine[w][h]] : nullptr;
+      const double s = h >= 0 ? static_cast<double>(f - g) / (h - g) : 0.0;
+      const int gap = h >= 0 ? std::min(f - g, h - f) : std::abs(f - g);
+      const double dist =
+          ContinuationDistance(a, b, c, s, min_common, options.min_confidence);
+      if (!std::isfinite(dist)) return 0;
+      if (!(dist <= options.continuity_max_px * gap)) return -1;
+      for (int e = 0; e < static_cast<int>(detections[f].size()); ++e) {
+        if (e == d) continue;
+        const double other =
+            ContinuationDistance(detections[f][e], b, c, s, min_common, options.min_confidence);
+        if (other <= options.continuity_ratio * dist + 1.0) return -1;  // ambiguous
+      }
+      return 1;
+    };
+    std::vector<std::vector<int>> candidates(num_tracklets);
+    for (int t = 0; t < num_tracklets; ++t) {
+      const Tracklet& tr = tracklets[t];
+      if (owner[t] >= 0 || tr.size() > options.bridge_max_frames) continue;
+      for (int w = 0; w < num_wearers; ++w) {
+        bool disjoint = true;
+        for (int f : tr.frames) disjoint = disjoint && mine[w][f] < 0;
+        if (!disjoint) continue;
+        int before = -1, after = -1;
+        for (int g = tr.first_frame() - 1; g >= 0 && g >= tr.first_frame() - reach; --g) {
+          if (mine[w][g] >= 0) {
+            before = g;
+            break;
+          }
+        }
+        for (int h = tr.last_frame() + 1; h < num_frames && h <= tr.last_frame() + reach; ++h) {
+          if (mine[w][h] >= 0) {
+            after = h;
+            break;
+          }
+        }
+        if (before < 0 && after < 0) continue;
+        // At least one end continues w, and neither end contradicts it.
+        bool agrees;
+        if (tr.size() == 1 && before >= 0 && after >= 0) {
+          agrees = continues(w, tr.frames[0], tr.detections[0], before, after) > 0;
+        } else {
+          // From each side, the nearest of the tracklet's detections that shares enough
+          // keypoints with w's (a partial detection at the end gives no evidence).
+          int first = 0, last = 0;
+          for (int i = 0; before >= 0 && i < tr.size() && first == 0; ++i) {
+            first = continues(w, tr.frames[i], tr.detections[i], before, -1);
+          }
+          for (int i = tr.size() - 1; after >= 0 && i >= 0 && last == 0; --i) {
+            last = continues(w, tr.frames[i], tr.detections[i], after, -1);
+          }
+          agrees = first >= 0 && last >= 0 && first + last > 0;
+        }
+        if (agrees) candidates[t].push_back(w);
+      }
+    }
+    // Unambiguous candidates only: one wearer, and no overlapping candidate of that wearer.
+    for (int t = 0; t < num_tracklets; ++t) {
+      if (candidates[t].size() != 1) continue;
+      const int w = candidates[t][0];
+      bool clash = false;
+      for (int u = 0; u < num_tracklets && !clash; ++u) {
+        clash = u != t && candidates[u].size() == 1 && candidates[u][0] == w &&
+                SpansOverlap(tracklets[u], tracklets[t]);
+      }
+      if (clash) continue;
+      owner[t] = w;
+      ++filled;
+      changed = true;
+    }
+  }
+  return filled;
+}
+
 }  // namespace
 
 AssociationResult AssociateTracklets(const DetectionSequence& detections,
@@ -988,11 +1141,14 @@ AssociationResult AssociateTracklets(const DetectionSequence& detections,
   result.wearer_of_tracklet = AssignTracklets(tracklets, evidence, options, summary);
   const int bridged =
       FillGaps(detections, tracklets, predicted, evidence, options, &result.wearer_of_tracklet);
+  const int num_wearers = static_cast<int>(predicted.size());
+  const int continued = FillByContinuity(detections, tracklets, num_wearers, options,
+                                         &result.wearer_of_tracklet);
   if (summary != nullptr) {
     summary->num_bridged_tracklets = bridged;
-    summary->num_assigned_tracklets += bridged;
+    summary->num_continued_tracklets = continued;
+    summary->num_assigned_tracklets += bridged + continued;
   }
-  const int num_wearers = static_cast<int>(predicted.size());
   result.detection.assign(num_wearers, std::vector<int>(detections.size(), -1));
   for (int t = 0; t < static_cast<int>(tracklets.size()); ++t) {
     const int w = result.wearer_of_tracklet[t];

@@ -187,6 +187,21 @@ struct AssociationOptions {
   int bridge_max_gap_frames = 3;  // frames between the fragment and the wearer's tracklet
   double bridge_max_jump_cost = 0.25;  // in [0, 1]: 0.25 = 0.075 m beyond the allowance (a fit)
   double bridge_max_px = 20.0;    // confidence-weighted mean keypoint distance, px (no fit)
+  // Continuity filling (pass 4, docs/association.md, "Continuity filling"): 2D evidence alone,
+  // for what pass 3 cannot take (a fragment inside the span of one of w's tracklets, frames
+  // without a camera, a limb cost spoiled by a partial detection). An unassigned tracklet of
+  // ≤ bridge_max_frames frames goes to wearer w when
+  //   - w has no detection in any of its frames, and one within bridge_max_gap_frames + 1
+  //     frames before and/or after it;
+  //   - its end detections continue w's there: the confidence-weighted mean distance over the
+  //     ≥ continuity_min_keypoints keypoints usable in both is ≤ continuity_max_px per frame of
+  //     gap (a 1-frame fragment with neighbours on both sides: to their interpolation);
+  //   - every other detection of that frame is further than continuity_ratio × that distance
+  //     (+ 1 px) from the same continuation;
+  //   - no other wearer qualifies, and no overlapping fragment qualifies for w.
+  double continuity_max_px = 12.0;  // px per frame of gap (0 = off)
+  double continuity_ratio = 2.0;    // > 1: how much nearer than any other detection
+  int continuity_min_keypoints = 3;  // keypoints compared, ≥ 1
   bool Check() const;
 };
 
@@ -198,6 +213,7 @@ struct AssociationSummary {
   double objective = 0.0;                  // final pass, after the exchange
   int num_exchange_rounds = 0;             // coordinate-ascent sweeps, all starts and passes
   std::vector<double> max_cost_of_wearer;  // thresholds used in the final pass
+  int num_continued_tracklets = 0;         // of num_assigned_tracklets, by continuity (pass 4)
   int num_bridged_tracklets = 0;           // of num_assigned_tracklets, by gap filling (pass 3)
   std::string BriefReport() const;
 };

@@ -855,14 +855,103 @@ TEST(AssociationTest, GapFillingGivesShortFragmentsToTheWearerByPosition) {
   // SIP joints' 2 cm ≈ 3 px): only the jump-tested one is filled.
   AssociationOptions tight;
   tight.bridge_max_px = 0.5;
+  tight.continuity_max_px = 0.0;  // pass 3 alone (pass 4 would take it by 2D continuity)
   score(tight, &own, &wrong, &summary);
   EXPECT_EQ(own, 56 - 2);
   EXPECT_EQ(summary.num_bridged_tracklets, 1);
   // Fragments longer than bridge_max_frames are left to the assignment.
   AssociationOptions shorter;
-  shorter.bridge_max_frames = 1;  // both fragments are longer
+  shorter.bridge_max_frames = 1;  // both fragments are longer (for pass 4 too)
   score(shorter, &own, &wrong, &summary);
   EXPECT_EQ(own, 56 - 5);
+}
+
+TEST(AssociationTest, ContinuityFillingTakesFragmentsInsideTheWearersSpan) {
+  // One wearer walking sideways at 6 m, one long tracklet over frames 0–59 that skips frames
+  // 10, 25 and 45 (the tracker split there). Frame 25: the wearer's detection mirrored left/
+  // right, a 1-frame fragment (its limb cost is spoiled): continuity gives it to the wearer.
+  // Frame 10: a detection 60 px off the wearer's path: no. Frame 45: the wearer's detection and
+  // a near copy (1.5 px away), two fragments: ambiguous, neither.
+  const int n = 60;
+  std::mt19937 rng(11);
+  const Person3D wearer = MakePerson(&rng, n, {-1.0, 0.0, 6.0}, {1.0, 0.0, 6.0});
+  Eigen::Matrix3d k;
+  k << 1000, 0, kWidth / 2.0, 0, 1000, kHeight / 2.0, 0, 0, 1;
+  const Eigen::Matrix4d cam_from_world = Eigen::Matrix4d::Identity();
+  std::normal_distribution<double> pixel_noise(0.0, 1.5), joint_noise(0.0, 0.02);
+  ProjectionOptions projection;
+  projection.image_width = kWidth;
+  projection.image_height = kHeight;
+  const auto detect = [&](const Joints3& joints) {
+    DetectionKeypoints d = DetectionKeypoints::Zero(kSmplNumJoints, 3);
+    for (int j = 0; j < kSmplNumJoints; ++j) {
+      const Eigen::Vector3d h = k * (joints.row(j).transpose() / joints(j, 2));
+      d.row(j) << h.x() + pixel_noise(rng), h.y() + pixel_noise(rng), 0.9;
+    }
+    return d;
+  };
+  const std::vector<std::pair<int, int>> sides = {
+      {kLeftHip, kRightHip},         {kLeftKnee, kRightKnee},   {kLeftAnkle, kRightAnkle},
+      {kLeftFoot, kRightFoot},       {kLeftCollar, kRightCollar}, {kLeftShoulder, kRightShoulder},
+      {kLeftElbow, kRightElbow},     {kLeftWrist, kRightWrist}, {kLeftHand, kRightHand}};
+  DetectionSequence detections(n);
+  std::vector<std::vector<WearerFrame2D>> predicted(1);
+  std::vector<Tracklet> tracklets(1);
+  for (int f = 0; f < n; ++f) {
+    DetectionKeypoints d = detect(wearer.joints[f]);
+    if (f == 25) {
+      for (const auto& [l, r] : sides) d.row(l).swap(d.row(r));
+    }
+    if (f == 10) d.col(0).array() += 60.0;
+    detections[f].push_back(d);
+    if (f == 45) {
+      DetectionKeypoints copy = d;
+      copy.col(0).array() += 1.5;
+      detections[f].push_back(copy);
+    }
+    if (f != 10 && f != 25 && f != 45) {
+      tracklets[0].frames.push_back(f);
+      tracklets[0].detections.push_back(0);
+    }
+    Joints3 sip = wearer.joints[f].rowwise() + Eigen::RowVector3d(0.4, 0.1, 0.3);
+    for (int j = 0; j < kSmplNumJoints; ++j) {
+      sip.row(j) += Eigen::RowVector3d(joint_noise(rng), joint_noise(rng), joint_noise(rng));
+    }
+    predicted[0].push_back(ProjectWearerFrame(sip, k, cam_from_world, projection));
+  }
+  const auto fragment = [&tracklets](int f, int d) {
+    Tracklet t;
+    t.frames = {f};
+    t.detections = {d};
+    tracklets.push_back(t);
+  };
+  fragment(10, 0);  // tracklet 1: off the path
+  fragment(25, 0);  // 2: mirrored
+  fragment(45, 0);  // 3, 4: the ambiguous pair
+  fragment(45, 1);
+
+  AssociationSummary summary;
+  const AssociationResult r = AssociateTracklets(detections, tracklets, predicted, {}, &summary);
+  EXPECT_EQ(r.wearer_of_tracklet[0], 0);
+  EXPECT_EQ(r.wearer_of_tracklet[1], -1);
+  EXPECT_EQ(r.wearer_of_tracklet[2], 0) << summary.BriefReport();
+  EXPECT_EQ(r.wearer_of_tracklet[3], -1);
+  EXPECT_EQ(r.wearer_of_tracklet[4], -1);
+  EXPECT_EQ(summary.num_continued_tracklets, 1);
+  EXPECT_NE(summary.BriefReport().find("1 by 2D continuity"), std::string::npos);
+  EXPECT_EQ(r.detection[0][25], 0);
+  EXPECT_EQ(r.detection[0][10], -1);
+  EXPECT_EQ(r.detection[0][45], -1);
+  // Off: the mirrored fragment stays unassigned (nothing else can take it: it lies inside the
+  // wearer's tracklet span).
+  AssociationOptions off;
+  off.continuity_max_px = 0.0;
+  const AssociationResult without = AssociateTracklets(detections, tracklets, predicted, off, &summary);
+  EXPECT_EQ(without.wearer_of_tracklet[2], -1);
+  EXPECT_EQ(summary.num_continued_tracklets, 0);
+  AssociationOptions bad;
+  bad.continuity_ratio = 1.0;  // must be > 1
+  EXPECT_FALSE(bad.Check());
 }
 
 }  // namespace
