@@ -875,6 +875,27 @@ double PlacedKeypointDistance(const DetectionKeypoints& detection, const WearerF
   return weight > 0.0 ? sum / weight : kInf;
 }
 
+// Gives each tracklet with exactly one candidate wearer to it, unless another tracklet whose
+// span overlaps it has that wearer as its only candidate too (passes 3 and 4). Returns how many.
+int AssignUnambiguous(const std::vector<Tracklet>& tracklets,
+                      const std::vector<std::vector<int>>& candidates, std::vector<int>* owner) {
+  const int num_tracklets = static_cast<int>(tracklets.size());
+  int assigned = 0;
+  for (int t = 0; t < num_tracklets; ++t) {
+    if (candidates[t].size() != 1) continue;
+    const int w = candidates[t][0];
+    bool clash = false;
+    for (int u = 0; u < num_tracklets && !clash; ++u) {
+      clash = u != t && candidates[u].size() == 1 && candidates[u][0] == w &&
+              SpansOverlap(tracklets[u], tracklets[t]);
+    }
+    if (clash) continue;
+    (*owner)[t] = w;
+    ++assigned;
+  }
+  return assigned;
+}
+
 // Pass 3 (AssociationOptions::bridge_*): gives unassigned short tracklets to the wearer whose
 // gap they fill by position. Repeats while it fills something (a filled fragment is a neighbour
 // for the next). Returns the number of tracklets filled.
@@ -961,20 +982,9 @@ int FillGaps(const DetectionSequence& detections, const std::vector<Tracklet>& t
         if (agrees) candidates[t].push_back(w);
       }
     }
-    // Unambiguous candidates only: one wearer, and no overlapping candidate of that wearer.
-    for (int t = 0; t < num_tracklets; ++t) {
-      if (candidates[t].size() != 1) continue;
-      const int w = candidates[t][0];
-      bool clash = false;
-      for (int u = 0; u < num_tracklets && !clash; ++u) {
-        clash = u != t && candidates[u].size() == 1 && candidates[u][0] == w &&
-                SpansOverlap(tracklets[u], tracklets[t]);
-      }
-      if (clash) continue;
-      owner[t] = w;
-      ++filled;
-      changed = true;
-    }
+    const int n = AssignUnambiguous(tracklets, candidates, &owner);
+    filled += n;
+    changed = n > 0;
   }
   return filled;
 }
@@ -1109,20 +1119,9 @@ int FillByContinuity(const DetectionSequence& detections, const std::vector<Trac
         if (agrees) candidates[t].push_back(w);
       }
     }
-    // Unambiguous candidates only: one wearer, and no overlapping candidate of that wearer.
-    for (int t = 0; t < num_tracklets; ++t) {
-      if (candidates[t].size() != 1) continue;
-      const int w = candidates[t][0];
-      bool clash = false;
-      for (int u = 0; u < num_tracklets && !clash; ++u) {
-        clash = u != t && candidates[u].size() == 1 && candidates[u][0] == w &&
-                SpansOverlap(tracklets[u], tracklets[t]);
-      }
-      if (clash) continue;
-      owner[t] = w;
-      ++filled;
-      changed = true;
-    }
+    const int n = AssignUnambiguous(tracklets, candidates, &owner);
+    filled += n;
+    changed = n > 0;
   }
   return filled;
 }

@@ -755,23 +755,18 @@ TEST(AssociationTest, LookalikeBystanderWalkingTheSameMotionNearby) {
   }
 }
 
-TEST(AssociationTest, GapFillingGivesShortFragmentsToTheWearerByPosition) {
-  // One wearer walking sideways at 6 m, split by hand into long tracklets and two fragments the
-  // limb cost cannot judge: frames 20–21 keep 3 keypoints (no translation fit: the reprojection
-  // test), frames 40–42 keep 5 keypoints that form no limb (a fit, no limb cost: the jump test).
-  // The wearer is occluded in frames 30–33, where a bystander with the same motion 1.5 m to its
-  // side is seen, once whole and once with 3 keypoints: neither may fill the gap.
-  const int n = 60;
-  std::mt19937 rng(7);
-  const Person3D wearer = MakePerson(&rng, n, {-1.0, 0.0, 6.0}, {1.0, 0.0, 6.0});
-  Eigen::Matrix3d k;
-  k << 1000, 0, kWidth / 2.0, 0, 1000, kHeight / 2.0, 0, 0, 1;
-  const Eigen::Matrix4d cam_from_world = Eigen::Matrix4d::Identity();
-  std::normal_distribution<double> pixel_noise(0.0, 1.5), joint_noise(0.0, 0.02);
-  ProjectionOptions projection;
-  projection.image_width = kWidth;
-  projection.image_height = kHeight;
-  const auto detect = [&](const Joints3& joints, const std::vector<int>& keep) {
+// One wearer walking sideways at 6 m (from x = −1 to +1 m) in front of a static camera
+// (f = 1000 px): detections with 1.5 px noise and confidence 0.9, and IMU-only predictions
+// offset by a constant (0.4, 0.1, 0.3) m with 2 cm joint noise.
+struct SidewaysWalkScene {
+  SidewaysWalkScene(int n, uint32_t seed) : rng(seed) {
+    wearer = MakePerson(&rng, n, {-1.0, 0.0, 6.0}, {1.0, 0.0, 6.0});
+    k << 1000, 0, kWidth / 2.0, 0, 1000, kHeight / 2.0, 0, 0, 1;
+    projection.image_width = kWidth;
+    projection.image_height = kHeight;
+  }
+  // The keypoints in `keep` (empty: all) of a body.
+  DetectionKeypoints Detect(const Joints3& joints, const std::vector<int>& keep) {
     DetectionKeypoints d = DetectionKeypoints::Zero(kSmplNumJoints, 3);
     for (int j = 0; j < kSmplNumJoints; ++j) {
       if (!keep.empty() && std::find(keep.begin(), keep.end(), j) == keep.end()) continue;
@@ -779,6 +774,32 @@ TEST(AssociationTest, GapFillingGivesShortFragmentsToTheWearerByPosition) {
       d.row(j) << h.x() + pixel_noise(rng), h.y() + pixel_noise(rng), 0.9;
     }
     return d;
+  }
+  WearerFrame2D Predicted(int f) {
+    Joints3 sip = wearer.joints[f].rowwise() + Eigen::RowVector3d(0.4, 0.1, 0.3);
+    for (int j = 0; j < kSmplNumJoints; ++j) {
+      sip.row(j) += Eigen::RowVector3d(joint_noise(rng), joint_noise(rng), joint_noise(rng));
+    }
+    return ProjectWearerFrame(sip, k, Eigen::Matrix4d::Identity(), projection);
+  }
+  std::mt19937 rng;
+  Person3D wearer;
+  Eigen::Matrix3d k;
+  ProjectionOptions projection;
+  std::normal_distribution<double> pixel_noise{0.0, 1.5}, joint_noise{0.0, 0.02};
+};
+
+TEST(AssociationTest, GapFillingGivesShortFragmentsToTheWearerByPosition) {
+  // One wearer walking sideways at 6 m, split by hand into long tracklets and two fragments the
+  // limb cost cannot judge: frames 20–21 keep 3 keypoints (no translation fit: the reprojection
+  // test), frames 40–42 keep 5 keypoints that form no limb (a fit, no limb cost: the jump test).
+  // The wearer is occluded in frames 30–33, where a bystander with the same motion 1.5 m to its
+  // side is seen, once whole and once with 3 keypoints: neither may fill the gap.
+  const int n = 60;
+  SidewaysWalkScene scene(n, 7);
+  const Person3D& wearer = scene.wearer;
+  const auto detect = [&](const Joints3& joints, const std::vector<int>& keep) {
+    return scene.Detect(joints, keep);
   };
   const std::vector<int> three = {kLeftKnee, kLeftAnkle, kRightAnkle};
   const std::vector<int> no_limb = {kPelvis, kLeftKnee, kLeftElbow, kRightWrist, kHead};
@@ -808,11 +829,7 @@ TEST(AssociationTest, GapFillingGivesShortFragmentsToTheWearerByPosition) {
       person[f].push_back(1);
       person[f].push_back(1);
     }
-    Joints3 sip = wearer.joints[f].rowwise() + Eigen::RowVector3d(0.4, 0.1, 0.3);
-    for (int j = 0; j < kSmplNumJoints; ++j) {
-      sip.row(j) += Eigen::RowVector3d(joint_noise(rng), joint_noise(rng), joint_noise(rng));
-    }
-    predicted[0].push_back(ProjectWearerFrame(sip, k, cam_from_world, projection));
+    predicted[0].push_back(scene.Predicted(f));
   }
   track(0, 19, 0);
   track(20, 21, 0);  // 3 keypoints
@@ -873,23 +890,9 @@ TEST(AssociationTest, ContinuityFillingTakesFragmentsInsideTheWearersSpan) {
   // Frame 10: a detection 60 px off the wearer's path: no. Frame 45: the wearer's detection and
   // a near copy (1.5 px away), two fragments: ambiguous, neither.
   const int n = 60;
-  std::mt19937 rng(11);
-  const Person3D wearer = MakePerson(&rng, n, {-1.0, 0.0, 6.0}, {1.0, 0.0, 6.0});
-  Eigen::Matrix3d k;
-  k << 1000, 0, kWidth / 2.0, 0, 1000, kHeight / 2.0, 0, 0, 1;
-  const Eigen::Matrix4d cam_from_world = Eigen::Matrix4d::Identity();
-  std::normal_distribution<double> pixel_noise(0.0, 1.5), joint_noise(0.0, 0.02);
-  ProjectionOptions projection;
-  projection.image_width = kWidth;
-  projection.image_height = kHeight;
-  const auto detect = [&](const Joints3& joints) {
-    DetectionKeypoints d = DetectionKeypoints::Zero(kSmplNumJoints, 3);
-    for (int j = 0; j < kSmplNumJoints; ++j) {
-      const Eigen::Vector3d h = k * (joints.row(j).transpose() / joints(j, 2));
-      d.row(j) << h.x() + pixel_noise(rng), h.y() + pixel_noise(rng), 0.9;
-    }
-    return d;
-  };
+  SidewaysWalkScene scene(n, 11);
+  const Person3D& wearer = scene.wearer;
+  const auto detect = [&](const Joints3& joints) { return scene.Detect(joints, {}); };
   const std::vector<std::pair<int, int>> sides = {
       {kLeftHip, kRightHip},         {kLeftKnee, kRightKnee},   {kLeftAnkle, kRightAnkle},
       {kLeftFoot, kRightFoot},       {kLeftCollar, kRightCollar}, {kLeftShoulder, kRightShoulder},
@@ -913,11 +916,7 @@ TEST(AssociationTest, ContinuityFillingTakesFragmentsInsideTheWearersSpan) {
       tracklets[0].frames.push_back(f);
       tracklets[0].detections.push_back(0);
     }
-    Joints3 sip = wearer.joints[f].rowwise() + Eigen::RowVector3d(0.4, 0.1, 0.3);
-    for (int j = 0; j < kSmplNumJoints; ++j) {
-      sip.row(j) += Eigen::RowVector3d(joint_noise(rng), joint_noise(rng), joint_noise(rng));
-    }
-    predicted[0].push_back(ProjectWearerFrame(sip, k, cam_from_world, projection));
+    predicted[0].push_back(scene.Predicted(f));
   }
   const auto fragment = [&tracklets](int f, int d) {
     Tracklet t;
