@@ -362,23 +362,35 @@ CameraStageOutput RunCameraStage(const Capture& capture, const CameraStageOption
       BoardAlignment fit = AlignToBoard(t, tags, capture);
       // A twisted model: the mapper again on the same database with other random seeds (another
       // initial pair); the best fit to the board is kept (docs/camera-trajectory.md).
+      // Retry k: random seed + k and the initial pair's angle × 2^k up to 16° (COLMAP's
+      // default), so that both the RANSAC draws and the pairs admitted change (a database whose
+      // mapping stays twisted over three seeds at one angle was seen). A retry whose mapper
+      // fails is skipped.
       for (int retry = 1; fit.Twisted(options) && retry <= options.colmap_retries; ++retry) {
+        ColmapRunnerOptions again = colmap;
+        again.random_seed = colmap.random_seed + retry;
+        again.init_min_tri_angle_deg =
+            std::min(colmap.init_min_tri_angle_deg * std::pow(2.0, retry),
+                     std::max(colmap.init_min_tri_angle_deg, 16.0));
         Progress::Message("camera", StrCat("COLMAP's model disagrees with the board (Sim(3) RMSE ",
                                            fit.rmse_m, " m on a path of ", fit.path_m,
                                            " m): mapping again with random seed ",
-                                           colmap.random_seed + retry),
+                                           again.random_seed, ", initial pair angle ",
+                                           again.init_min_tri_angle_deg, " deg"),
                           quiet);
-        ColmapRunnerOptions again = colmap;
-        again.random_seed = colmap.random_seed + retry;
-        ColmapRunSummary rerun = RemapColmap(image_folder, options.work_folder, run,
-                                             StrCat("retry", retry), again);
-        CameraTrajectoryFile t2 = ColmapTrajectory(capture, cam, rerun, frame_by_name);
-        BoardAlignment fit2 = AlignToBoard(t2, tags, capture);
         ++s.colmap_mapper_runs;
-        if (fit2.rmse_m < fit.rmse_m) {
-          run = std::move(rerun);
-          t = std::move(t2);
-          fit = fit2;
+        try {
+          ColmapRunSummary rerun = RemapColmap(image_folder, options.work_folder, run,
+                                               StrCat("retry", retry), again);
+          CameraTrajectoryFile t2 = ColmapTrajectory(capture, cam, rerun, frame_by_name);
+          const BoardAlignment fit2 = AlignToBoard(t2, tags, capture);
+          if (fit2.rmse_m < fit.rmse_m) {
+            run = std::move(rerun);
+            t = std::move(t2);
+            fit = fit2;
+          }
+        } catch (const Error& e) {
+          Progress::Message("camera", StrCat("retry ", retry, " failed: ", e.what()), quiet);
         }
       }
       if (fit.no_scale) {

@@ -38,9 +38,10 @@ struct CameraStageOptions {
   // COLMAP with a board: a model whose Sim(3) fit to the board's centres is worse than both
   // twisted_min_rmse_m and twisted_path_fraction of the path's extent is "twisted" (a wrong
   // initial pair: orientations ~125° off, docs/camera-trajectory.md). The mapper is then run
-  // again on the same database with random seeds +1, +2, ... (RemapColmap, folders
-  // <work>/retry<k>), up to colmap_retries times, until a model fits; the best fit is kept.
-  int colmap_retries = 2;
+  // again on the same database, retry k with random seed + k and the initial-pair angle × 2^k
+  // up to 16° (RemapColmap, folders <work>/retry<k>), up to colmap_retries times, until a model
+  // fits; the best fit is kept, and a retry whose mapper fails is skipped.
+  int colmap_retries = 3;
   double twisted_min_rmse_m = 0.02;    // m
   double twisted_path_fraction = 0.05;  // of the path's extent
   bool Check(std::string* problem = nullptr) const;

@@ -181,7 +181,7 @@ void BindConfig(Binder& b, RunConfig& c) {
       d.Field("min_registered_fraction", o.min_registered_fraction, "registered fraction below -> error");
       d.Field("num_threads", o.num_threads, "threads per COLMAP step (-1 = all cores)");
       d.Field("random_seed", o.random_seed, "mapper RANSAC seed");
-      d.Field("retries", c.camera_stage.colmap_retries, "mapper re-runs (seed +1, +2, ...) of a twisted model");
+      d.Field("retries", c.camera_stage.colmap_retries, "mapper re-runs of a twisted model (seed + k, angle x 2^k up to 16 deg)");
       d.Field("twisted_min_rmse_m", c.camera_stage.twisted_min_rmse_m, "board fit above this and ...");
       d.Field("twisted_path_fraction", c.camera_stage.twisted_path_fraction, "... above this fraction of the path -> twisted");
     });

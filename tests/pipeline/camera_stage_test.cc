@@ -329,6 +329,7 @@ TEST_F(CameraStageTest, TwistedColmapModelIsMappedAgain) {
                          "done\n"
                          "[ \"$1\" = feature_extractor ] && : > \"$db\"\n"
                          "[ \"$1\" = mapper ] || exit 0\n"
+                         "[ -d '" << tmp.File("models") << "'/seed$seed ] || exit 3\n"
                          "mkdir -p \"$out/0\" && cp '" << tmp.File("models") << "'/seed$seed/* \"$out/0/\"\n";
   std::filesystem::permissions(fake, std::filesystem::perms::owner_all);
   CameraStageOptions o;
@@ -357,9 +358,20 @@ TEST_F(CameraStageTest, TwistedColmapModelIsMappedAgain) {
   const UnalignedTrajectoryError direct = CompareUnaligned(out.trajectory, ref.cam_poses);
   EXPECT_LT(direct.ate_rmse_m, 0.015);  // the board poses' own error (~6 mm on this clip)
   EXPECT_LT(direct.rotation_rmse_deg, 0.5);
+  // Retry k: seed + k, initial-pair angle 4° × 2^k.
   ::vipcap::testing::ExpectContains(::vipcap::testing::ReadFileBytes(tmp.File("work2/logs/3_mapper_retry2.log")),
-                                    {"--random_seed 2", tmp.File("work2/retry2/sparse")});
+                                    {"--random_seed 2", "--Mapper.init_min_tri_angle 16",
+                                     tmp.File("work2/retry2/sparse")});
+  ::vipcap::testing::ExpectContains(::vipcap::testing::ReadFileBytes(tmp.File("work2/logs/3_mapper_retry1.log")),
+                                    {"--random_seed 1", "--Mapper.init_min_tri_angle 8"});
   EXPECT_TRUE(std::filesystem::exists(tmp.File("work2/retry1/sparse/0/images.txt")));
+  // A retry whose mapper fails (seed 1: exit 3) is skipped; the next one fits.
+  std::filesystem::rename(tmp.File("models/seed1"), tmp.File("models/seed1_off"));
+  o.work_folder = tmp.File("work2b");
+  const CameraStageOutput skipped = RunCameraStage(capture, o, true);
+  EXPECT_EQ(skipped.summary.colmap_mapper_runs, 3);
+  EXPECT_LT(skipped.summary.alignment_rmse_m, 0.015) << skipped.summary.BriefReport();
+  std::filesystem::rename(tmp.File("models/seed1_off"), tmp.File("models/seed1"));
   // One retry: both models twisted; the one that fits at all (60 deg) is kept, with a warning.
   o.colmap_retries = 1;
   o.work_folder = tmp.File("work1");
@@ -375,13 +387,17 @@ TEST_F(CameraStageTest, TwistedColmapModelIsMappedAgain) {
 // (docs/camera-trajectory.md, "COLMAP in the test process").
 TEST_F(CameraStageTest, ColmapAlignedToAprilTag) {
   // ~80 s. COLMAP's matching is multi-threaded and not deterministic; a twisted model of this
-  // clip (~1 in 6 mappings) is mapped again (CameraStageOptions::colmap_retries).
+  // clip (up to half the mappings of some databases) is mapped again (CameraStageOptions::colmap_retries).
   if (FindExecutable("colmap").empty()) GTEST_SKIP() << "colmap is not on PATH";
   TempDir tmp;
   const Capture capture = ReadCapture(*folder_);
   CameraStageOptions o;
   o.method = CameraMethod::kColmap;
   o.work_folder = tmp.File("colmap");
+  // On some databases of this clip up to half the mappings are twisted (4 of 8 on one): five
+  // retries make a failure of the test unlikely (~1.5 % on such a database) where the default
+  // three leave ~6 %.
+  o.colmap_retries = 5;
   const CameraStageOutput out = RunCameraStage(capture, o, true);
   EXPECT_TRUE(out.trajectory.metric);
   const Result ref = ReadResult(capture.Resolve(capture.reference));
