@@ -418,6 +418,13 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
     if (drift) {
       AddHeadingDriftTerms(options.heading_smoothness_deg * kDeg, options.heading_prior_deg * kDeg,
                            drift, &problem);
+      if (options.heading_anchor_first_knot) {
+        for (auto& knots : drift->knots) {
+          if (!knots.empty() && problem.HasParameterBlock(&knots[0])) {
+            problem.SetParameterBlockConstant(&knots[0]);
+          }
+        }
+      }
     }
     if (!person_has_2d[p]) problem.SetParameterBlockConstant(state->trans_at(0));
   }

@@ -108,6 +108,10 @@ struct FusionOptions {
   double heading_knot_spacing_s = 2.0;    // s between knots, > 0
   double heading_smoothness_deg = 1.0;    // std of the knots' second difference (deg)
   double heading_prior_deg = 30.0;        // std of each knot around 0 (deg): the gauge
+  // Hold each sensor's first knot at 0: the calibration (SIP's, at the start of the take) defines
+  // the headings there, so drift is measured from it. Without the anchor a constant offset per
+  // sensor is nearly free (measured: knots at −42..−25° where the truth was −16..4°).
+  bool heading_anchor_first_knot = true;
   // -- Camera
   // Off by default: on the demo capture refining moved the AprilTag cameras away from the
   // truth (1.5 cm / 0.2° → 4 cm / 2°) without improving the bodies (docs/fusion.md, "Status").

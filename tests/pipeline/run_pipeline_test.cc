@@ -302,8 +302,22 @@ TEST_F(RunPipelineTest, BandedSolverMatchesCeres) {
                 name.c_str(), cc, bc, max_mm);
   }
   config.fusion.fusion.estimate_heading_drift = true;
-  config.fusion.fusion.iterations = 1;
-  EXPECT_EQ(fusion_report(RunPipeline(*folder_, config, options))["solver"], "ceres");
+  config.fusion.fusion.iterations = 3;
+  const RunReport drift_run = RunPipeline(*folder_, config, options);
+  EXPECT_EQ(fusion_report(drift_run)["solver"], "ceres");
+  // Each sensor's first knot is held at 0 (heading_anchor_first_knot): the drift at frame 0 is
+  // exactly 0; without the anchor it moves.
+  const auto first_frame_drift = [](const Result& r) {
+    double max_abs = 0.0;
+    for (const Eigen::MatrixXd& h : r.heading_drift) max_abs = std::max(max_abs, h.col(0).cwiseAbs().maxCoeff());
+    return max_abs;
+  };
+  const Result anchored = ReadResult(drift_run.result_path);
+  ASSERT_EQ(anchored.heading_drift.size(), 2u);
+  EXPECT_EQ(first_frame_drift(anchored), 0.0);
+  EXPECT_GT(anchored.heading_drift[0].cwiseAbs().maxCoeff(), 0.0);  // the other knots move
+  config.fusion.fusion.heading_anchor_first_knot = false;
+  EXPECT_GT(first_frame_drift(ReadResult(RunPipeline(*folder_, config, options).result_path)), 0.0);
 }
 
 // capture.json "video_time_offset_s": "estimate": `vipcap run` estimates the offset from limb
