@@ -335,7 +335,7 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
   for (int p = 0; p < P; ++p) {
     const int spacing = std::max(
         1, static_cast<int>(std::lround(options.heading_knot_spacing_s * persons[p].measurements.rate_hz)));
-    out.heading.push_back(HeadingDrift::Zero(persons[p].setup->num_sensors(),
+    out.heading.push_back(HeadingDrift::Zero(options.heading_per_person ? 1 : persons[p].setup->num_sensors(),
                                              persons[p].measurements.num_frames, spacing));
   }
 

@@ -112,6 +112,9 @@ struct FusionOptions {
   // the headings there, so drift is measured from it. Without the anchor a constant offset per
   // sensor is nearly free (measured: knots at −42..−25° where the truth was −16..4°).
   bool heading_anchor_first_knot = true;
+  // One drift per person (every sensor turned alike: a disturbed magnetic field around the whole
+  // body) instead of one per sensor.
+  bool heading_per_person = false;
   // -- Camera
   // Off by default: on the demo capture refining moved the AprilTag cameras away from the
   // truth (1.5 cm / 0.2° → 4 cm / 2°) without improving the bodies (docs/fusion.md, "Status").

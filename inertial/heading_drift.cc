@@ -21,10 +21,15 @@ HeadingDrift HeadingDrift::Zero(int num_sensors, int num_frames, int knot_spacin
   return d;
 }
 
+int HeadingDrift::Row(int sensor) const {
+  VIPCAP_CHECK(sensor >= 0 && (num_sensors() == 1 || sensor < num_sensors()), "sensor ", sensor,
+               " of ", num_sensors());
+  return num_sensors() == 1 ? 0 : sensor;
+}
+
 double HeadingDrift::At(int sensor, int frame) const {
-  VIPCAP_CHECK(sensor >= 0 && sensor < num_sensors(), "sensor ", sensor, " of ", num_sensors());
   VIPCAP_CHECK(frame >= 0 && frame < num_frames, "frame ", frame, " of ", num_frames);
-  const std::vector<double>& k = knots[sensor];
+  const std::vector<double>& k = knots[Row(sensor)];
   const int i = frame / knot_spacing_frames;
   const int rem = frame % knot_spacing_frames;
   if (rem == 0) return k[i];
@@ -53,10 +58,8 @@ bool HeadingDrift::Check(std::string* problem) const {
 
 HeadingRef MakeHeadingRef(HeadingDrift* drift, int sensor, int frame) {
   VIPCAP_CHECK(drift != nullptr, "MakeHeadingRef: null drift");
-  VIPCAP_CHECK(sensor >= 0 && sensor < drift->num_sensors(), "sensor ", sensor, " of ",
-               drift->num_sensors());
   VIPCAP_CHECK(frame >= 0 && frame < drift->num_frames, "frame ", frame, " of ", drift->num_frames);
-  std::vector<double>& k = drift->knots[sensor];
+  std::vector<double>& k = drift->knots[drift->Row(sensor)];
   VIPCAP_CHECK(static_cast<int>(k.size()) == drift->num_knots(), "sensor ", sensor, " has ",
                k.size(), " knots, ", drift->num_knots(), " expected");
   const int i = frame / drift->knot_spacing_frames;

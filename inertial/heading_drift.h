@@ -47,7 +47,8 @@ Mat3<T> RotationAboutY(const T& angle) {
 struct HeadingDrift {
   int num_frames = 0;            // state frames covered
   int knot_spacing_frames = 60;  // frames between knots (≥ 1)
-  std::vector<std::vector<double>> knots;  // [sensor][k] (rad), num_knots() per sensor
+  std::vector<std::vector<double>> knots;  // [sensor][k] (rad), num_knots() per sensor; one
+                                           // row: the same drift for every sensor
 
   // All knots 0 (no correction): num_sensors × NumKnots(num_frames, spacing).
   static HeadingDrift Zero(int num_sensors, int num_frames, int knot_spacing_frames);
@@ -55,6 +56,9 @@ struct HeadingDrift {
   static int NumKnots(int num_frames, int knot_spacing_frames);
   int num_knots() const { return NumKnots(num_frames, knot_spacing_frames); }
   int num_sensors() const { return static_cast<int>(knots.size()); }
+  // The row of `knots` sensor s uses: s, or 0 for every sensor when knots has one row (one
+  // drift per person). Error for a sensor out of range.
+  int Row(int sensor) const;
   // δ_s(t) (rad). frame in [0, num_frames).
   double At(int sensor, int frame) const;
   // Sizes consistent (every sensor has num_knots() knots, spacing ≥ 1, knots finite).

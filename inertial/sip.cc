@@ -181,9 +181,11 @@ void CheckHeadingCovers(const HeadingDrift* heading, int num_sensors, int num_fr
   if (heading == nullptr) return;
   std::string problem;
   VIPCAP_CHECK(heading->Check(&problem), "HeadingDrift: ", problem);
-  VIPCAP_CHECK(heading->num_sensors() == num_sensors && heading->num_frames == num_frames,
+  VIPCAP_CHECK((heading->num_sensors() == num_sensors || heading->num_sensors() == 1) &&
+                   heading->num_frames == num_frames,
                "HeadingDrift has ", heading->num_sensors(), " sensors and ", heading->num_frames,
-               " frames; measurements ", num_sensors, " and ", num_frames);
+               " frames; measurements ", num_sensors, " and ", num_frames,
+               " (one row: shared by every sensor)");
 }
 
 }  // namespace

@@ -262,6 +262,7 @@ void BindConfig(Binder& b, RunConfig& c) {
     s.Field("heading_smoothness_deg", o.heading_smoothness_deg, "std of the knots' second difference (deg)");
     s.Field("heading_prior_deg", o.heading_prior_deg, "std of each knot around 0 (deg)");
     s.Field("heading_anchor_first_knot", o.heading_anchor_first_knot, "hold each sensor's first knot at 0 (the calibration's heading)");
+    s.Field("heading_per_person", o.heading_per_person, "one heading drift per person instead of per sensor");
     s.Field("refine_camera", o.refine_camera, "camera poses are parameters");
     s.Field("camera_rotation_sigma_deg", o.camera_rotation_sigma_deg, "camera prior std (deg)");
     s.Field("camera_position_sigma_m", o.camera_position_sigma_m, "camera centre prior std (m)");

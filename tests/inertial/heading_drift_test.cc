@@ -68,6 +68,20 @@ TEST(HeadingDrift, KnotLayoutAndInterpolation) {
   EXPECT_FALSE(d.Check());
 }
 
+TEST(HeadingDrift, OneRowIsSharedByEverySensor) {
+  HeadingDrift d = HeadingDrift::Zero(1, 25, 10);  // per person (FusionOptions::heading_per_person)
+  d.knots[0] = {0.1, 0.3, -0.2, 0.6};
+  for (int s : {0, 3, 5}) {
+    EXPECT_EQ(d.Row(s), 0);
+    EXPECT_NEAR(d.At(s, 5), 0.2, 1e-15);
+    EXPECT_EQ(MakeHeadingRef(&d, s, 24).knot1, &d.knots[0][3]);
+  }
+  EXPECT_THROW(d.Row(-1), Error);
+  const HeadingDrift two = HeadingDrift::Zero(2, 25, 10);  // per sensor: no sharing
+  EXPECT_EQ(two.Row(1), 1);
+  EXPECT_THROW(two.Row(2), Error);
+}
+
 TEST(HeadingTerms, HandComputedValues) {
   std::unique_ptr<ceres::CostFunction> smooth(HeadingSmoothnessTerm::Create(0.5));
   const double a = 0.1, b = 0.4, c = 0.2;
