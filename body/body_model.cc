@@ -24,6 +24,23 @@ const std::array<std::string, kSmplNumJoints>& SmplJointNames() {
   return names;
 }
 
+const std::array<std::array<int, 2>, 9>& SmplMirrorPairs() {
+  static const std::array<std::array<int, 2>, 9> pairs = {{
+      {kLeftHip, kRightHip},     {kLeftKnee, kRightKnee},     {kLeftAnkle, kRightAnkle},
+      {kLeftFoot, kRightFoot},   {kLeftCollar, kRightCollar}, {kLeftShoulder, kRightShoulder},
+      {kLeftElbow, kRightElbow}, {kLeftWrist, kRightWrist},   {kLeftHand, kRightHand}}};
+  return pairs;
+}
+
+int SmplMirroredJoint(int joint) {
+  VIPCAP_CHECK(joint >= 0 && joint < kSmplNumJoints, "joint ", joint, " of ", kSmplNumJoints);
+  for (const auto& pair : SmplMirrorPairs()) {
+    if (pair[0] == joint) return pair[1];
+    if (pair[1] == joint) return pair[0];
+  }
+  return joint;
+}
+
 namespace {
 
 std::string Shape(Eigen::Index rows, Eigen::Index cols) {

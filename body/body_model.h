@@ -31,6 +31,11 @@ enum SmplJoint : int {
 const std::array<int, kSmplNumJoints>& SmplParents();
 // SMPL's joint names ("pelvis", "left_hip", ...), as smplx names them.
 const std::array<std::string, kSmplNumJoints>& SmplJointNames();
+// SMPL's nine left/right joint pairs (left first: hip, knee, ankle, foot, collar, shoulder,
+// elbow, wrist, hand).
+const std::array<std::array<int, 2>, 9>& SmplMirrorPairs();
+// A joint's left/right counterpart (itself for the pelvis, spine, neck and head).
+int SmplMirroredJoint(int joint);
 
 // Landmark names for the six SIP sensor sites and the four TNT15-style validation sites.
 namespace landmarks {

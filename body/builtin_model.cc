@@ -48,12 +48,6 @@ constexpr double kSmplNeutralJointOffsets[kSmplNumJoints][3] = {
     {-0.2553, 0.0078, -0.0056}, {0.0840, -0.0082, -0.0149},  {-0.0846, -0.0061, -0.0103},
 };
 
-// Left/right joint pairs.
-constexpr int kMirrorPairs[9][2] = {
-    {kLeftHip, kRightHip},     {kLeftKnee, kRightKnee},     {kLeftAnkle, kRightAnkle},
-    {kLeftFoot, kRightFoot},   {kLeftCollar, kRightCollar}, {kLeftShoulder, kRightShoulder},
-    {kLeftElbow, kRightElbow}, {kLeftWrist, kRightWrist},   {kLeftHand, kRightHand}};
-
 double SmoothStep(double e0, double e1, double x) {
   const double t = std::clamp((x - e0) / (e1 - e0), 0.0, 1.0);
   return t * t * (3.0 - 2.0 * t);
@@ -324,7 +318,7 @@ RowMatrixX3d BuiltinDesignJoints() {
   }
   // Exact left-right symmetry: average each pair with its mirror; centre joints get x = 0.
   for (int j : {kPelvis, kSpine1, kSpine2, kSpine3, kNeck, kHead}) J(j, 0) = 0.0;
-  for (const auto& pair : kMirrorPairs) {
+  for (const auto& pair : SmplMirrorPairs()) {
     const Vector3d l = Joint(J, pair[0]), r = Joint(J, pair[1]);
     const Vector3d m(0.5 * (l.x() - r.x()), 0.5 * (l.y() + r.y()), 0.5 * (l.z() + r.z()));
     J.row(pair[0]) = m.transpose();

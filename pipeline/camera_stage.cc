@@ -10,11 +10,11 @@
 
 #include <Eigen/Geometry>
 #include <Eigen/LU>
-#include <Eigen/SVD>
 
 #include "core/error.h"
 #include "core/gray_image.h"
 #include "core/progress.h"
+#include "core/rotation.h"
 #include "core/similarity.h"
 #include "vision/frame_source.h"
 
@@ -102,6 +102,10 @@ struct BoardAlignment {
   bool Twisted(const CameraStageOptions& o) const {
     return rmse_m > o.twisted_min_rmse_m && rmse_m > o.twisted_path_fraction * path_m;
   }
+  std::string Disagreement() const {
+    return StrCat("COLMAP's model disagrees with the board (Sim(3) RMSE ", rmse_m,
+                  " m on a path of ", path_m, " m)");
+  }
 };
 
 // world_from_colmap: rotation from the orientations, scale and translation from the centres.
@@ -128,13 +132,9 @@ BoardAlignment AlignToBoard(const CameraTrajectoryFile& t, const CameraTrajector
     throw InputError(capture.ManifestPath(), "colmap: only ", src.size(),
                      " frames have both a COLMAP and an AprilTag pose (need >= 3 to align)");
   }
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(rotation_sum,
-                                              Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d flip = Eigen::Matrix3d::Identity();
-  flip(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
   BoardAlignment fit;
   Similarity3& sim = fit.world_from_colmap;
-  sim.rotation = svd.matrixU() * flip * svd.matrixV().transpose();
+  sim.rotation = ProjectToSO3(rotation_sum);
   Eigen::Matrix3Xd S(3, src.size()), D(3, dst.size());
   for (size_t i = 0; i < src.size(); ++i) {
     S.col(i) = sim.rotation * src[i];
@@ -372,9 +372,7 @@ CameraStageOutput RunCameraStage(const Capture& capture, const CameraStageOption
         again.init_min_tri_angle_deg =
             std::min(colmap.init_min_tri_angle_deg * std::pow(2.0, retry),
                      std::max(colmap.init_min_tri_angle_deg, 16.0));
-        Progress::Message("camera", StrCat("COLMAP's model disagrees with the board (Sim(3) RMSE ",
-                                           fit.rmse_m, " m on a path of ", fit.path_m,
-                                           " m): mapping again with random seed ",
+        Progress::Message("camera", StrCat(fit.Disagreement(), ": mapping again with random seed ",
                                            again.random_seed, ", initial pair angle ",
                                            again.init_min_tri_angle_deg, " deg"),
                           quiet);
@@ -400,9 +398,7 @@ CameraStageOutput RunCameraStage(const Capture& capture, const CameraStageOption
       s.alignment_rmse_m = fit.rmse_m;
       s.alignment_scale = fit.world_from_colmap.scale;
       if (fit.Twisted(options)) {
-        s.note = StrCat("warning: COLMAP's model disagrees with the board (Sim(3) RMSE ",
-                        fit.rmse_m, " m on a path of ", fit.path_m, " m) after ",
-                        s.colmap_mapper_runs,
+        s.note = StrCat("warning: ", fit.Disagreement(), " after ", s.colmap_mapper_runs,
                         " mapper runs: likely a twisted reconstruction; re-run with a fresh "
                         "--work folder");
         Progress::Message("camera", s.note, /*quiet=*/false);  // a warning: even when quiet

@@ -996,25 +996,11 @@ int FillGaps(const DetectionSequence& detections, const std::vector<Tracklet>& t
 double ContinuationDistance(const DetectionKeypoints& a, const DetectionKeypoints& b,
                             const DetectionKeypoints* c, double s, int min_common,
                             double min_confidence) {
-  static const std::array<int, kSmplNumJoints> kMirror = [] {
-    std::array<int, kSmplNumJoints> m;
-    for (int j = 0; j < kSmplNumJoints; ++j) m[j] = j;
-    const int pairs[][2] = {{kLeftHip, kRightHip},         {kLeftKnee, kRightKnee},
-                            {kLeftAnkle, kRightAnkle},     {kLeftFoot, kRightFoot},
-                            {kLeftCollar, kRightCollar},   {kLeftShoulder, kRightShoulder},
-                            {kLeftElbow, kRightElbow},     {kLeftWrist, kRightWrist},
-                            {kLeftHand, kRightHand}};
-    for (const auto& p : pairs) {
-      m[p[0]] = p[1];
-      m[p[1]] = p[0];
-    }
-    return m;
-  }();
   double best = kInf;
   for (bool mirrored : {false, true}) {
     std::vector<double> d;
     for (int j = 0; j < kSmplNumJoints && j < a.rows(); ++j) {
-      const int k = mirrored ? kMirror[j] : j;  // a's keypoint k is compared with joint j
+      const int k = mirrored ? SmplMirroredJoint(j) : j;  // a's keypoint k is compared with joint j
       if (!Usable(a, k, min_confidence) || !Usable(b, j, min_confidence)) continue;
       if (c != nullptr && !Usable(*c, j, min_confidence)) continue;
       double x = b(j, 0), y = b(j, 1);

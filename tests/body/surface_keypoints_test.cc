@@ -1,7 +1,8 @@
 // Surface keypoints on the built-in model: where each rule lands (the nose forward of the head
 // joint on the midline, the eyes above it on their own side, the ears at the sides, the heels
 // behind the ankles, the small toes forward and outward of the foot joints), names that are no
-// surface keypoint, fallbacks, the dominant joint and the shaped rest vertex.
+// surface keypoint, fallbacks, the dominant joint and the shaped rest vertex; SMPL's left/right
+// joint pairs.
 #include <gtest/gtest.h>
 
 #include <string>
@@ -77,6 +78,22 @@ TEST(SurfaceKeypoints, ShapedRestVertex) {
   EXPECT_LT((ShapedRestVertex(m, v, betas) - expected).norm(), 1e-12);
   EXPECT_THROW(ShapedRestVertex(m, m.num_vertices(), {}), Error);
   EXPECT_THROW(ShapedRestVertex(m, v, std::vector<double>(m.num_betas() + 1, 0.0)), Error);
+}
+
+TEST(SmplMirror, PairsAndCounterparts) {
+  // Every pair is left then right by SMPL's names, and mirroring twice is the identity.
+  for (const auto& [l, r] : SmplMirrorPairs()) {
+    EXPECT_EQ(SmplJointNames()[l].rfind("left_", 0), 0u) << SmplJointNames()[l];
+    EXPECT_EQ(SmplJointNames()[r], "right_" + SmplJointNames()[l].substr(5));
+  }
+  int centre = 0;
+  for (int j = 0; j < kSmplNumJoints; ++j) {
+    EXPECT_EQ(SmplMirroredJoint(SmplMirroredJoint(j)), j);
+    centre += SmplMirroredJoint(j) == j;
+  }
+  EXPECT_EQ(centre, 6);  // pelvis, spine1-3, neck, head
+  EXPECT_EQ(SmplMirroredJoint(kLeftWrist), kRightWrist);
+  EXPECT_THROW(SmplMirroredJoint(kSmplNumJoints), Error);
 }
 
 }  // namespace

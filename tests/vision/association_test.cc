@@ -893,17 +893,13 @@ TEST(AssociationTest, ContinuityFillingTakesFragmentsInsideTheWearersSpan) {
   SidewaysWalkScene scene(n, 11);
   const Person3D& wearer = scene.wearer;
   const auto detect = [&](const Joints3& joints) { return scene.Detect(joints, {}); };
-  const std::vector<std::pair<int, int>> sides = {
-      {kLeftHip, kRightHip},         {kLeftKnee, kRightKnee},   {kLeftAnkle, kRightAnkle},
-      {kLeftFoot, kRightFoot},       {kLeftCollar, kRightCollar}, {kLeftShoulder, kRightShoulder},
-      {kLeftElbow, kRightElbow},     {kLeftWrist, kRightWrist}, {kLeftHand, kRightHand}};
   DetectionSequence detections(n);
   std::vector<std::vector<WearerFrame2D>> predicted(1);
   std::vector<Tracklet> tracklets(1);
   for (int f = 0; f < n; ++f) {
     DetectionKeypoints d = detect(wearer.joints[f]);
     if (f == 25) {
-      for (const auto& [l, r] : sides) d.row(l).swap(d.row(r));
+      for (const auto& [l, r] : SmplMirrorPairs()) d.row(l).swap(d.row(r));
     }
     if (f == 10) d.col(0).array() += 60.0;
     detections[f].push_back(d);

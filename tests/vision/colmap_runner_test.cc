@@ -58,6 +58,20 @@ std::string FakeColmap(const TempDir& dir, const std::string& body) {
   return path;
 }
 
+// A fake `colmap` whose other steps succeed and whose mapper writes a text model into
+// <--output_path>/0 with `images_txt` (printf format) as images.txt; returns its path.
+std::string FakeMapper(const TempDir& dir, const std::string& images_txt) {
+  return FakeColmap(dir,
+                    "[ \"$1\" = mapper ] || exit 0\n"
+                    "out=\"\"; prev=\"\"\n"
+                    "for a in \"$@\"; do [ \"$prev\" = --output_path ] && out=\"$a\"; prev=\"$a\"; done\n"
+                    "mkdir -p \"$out/0\"\n"
+                    "echo '1 PINHOLE 640 480 500 500 320 240' > \"$out/0/cameras.txt\"\n"
+                    "printf '" + images_txt + "' > \"$out/0/images.txt\"\n"
+                    ": > \"$out/0/points3D.txt\"\n"
+                    "exit 0");
+}
+
 // An image folder with two (empty) "images"; the fakes never open them.
 std::string FakeImages(const TempDir& dir) {
   std::filesystem::create_directories(dir.File("images/sub"));
@@ -112,15 +126,7 @@ TEST(ColmapRunnerTest, TooFewRegisteredImagesNamesThem) {
   TempDir dir;
   const std::string images = FakeImages(dir);
   // The "mapper" writes a text model registering only a.JPG of the two images.
-  FakeColmap(dir,
-             "[ \"$1\" = mapper ] || exit 0\n"
-             "out=\"\"; prev=\"\"\n"
-             "for a in \"$@\"; do [ \"$prev\" = --output_path ] && out=\"$a\"; prev=\"$a\"; done\n"
-             "mkdir -p \"$out/0\"\n"
-             "echo '1 PINHOLE 640 480 500 500 320 240' > \"$out/0/cameras.txt\"\n"
-             "printf '1 1 0 0 0 0 0 1 1 a.JPG\\n\\n' > \"$out/0/images.txt\"\n"
-             ": > \"$out/0/points3D.txt\"\n"
-             "exit 0");
+  FakeMapper(dir, "1 1 0 0 0 0 0 1 1 a.JPG\\n\\n");
   ScopedEnv path("PATH", dir.File("bin") + ":/usr/bin:/bin");
   ColmapRunnerOptions options;
   options.quiet = true;
@@ -133,6 +139,32 @@ TEST(ColmapRunnerTest, TooFewRegisteredImagesNamesThem) {
   const ColmapRunSummary run = RunColmap(images, dir.File("work2"), options);
   EXPECT_EQ(run.registered, (std::vector<std::string>{"a.JPG"}));
   EXPECT_EQ(run.unregistered, (std::vector<std::string>{"sub/b.png"}));
+}
+
+TEST(ColmapRunnerTest, RemapColmapMapsTheSameDatabaseAgainAndNamesBadFolders) {
+  TempDir dir;
+  const std::string images = FakeImages(dir);
+  // The "mapper" writes a text model of both images wherever --output_path points.
+  FakeMapper(dir, "1 1 0 0 0 0 0 1 1 a.JPG\\n\\n2 1 0 0 0 1 0 1 1 sub/b.png\\n\\n");
+  ScopedEnv path("PATH", dir.File("bin") + ":/usr/bin:/bin");
+  ColmapRunnerOptions options;
+  options.quiet = true;
+  // No database yet: nothing to map again.
+  std::filesystem::create_directories(dir.File("empty"));
+  ExpectContains(ErrorOf([&] { RemapColmap(images, dir.File("empty"), {}, "retry1", options); }),
+                 {dir.File("empty"), "no COLMAP database.db"});
+  const ColmapRunSummary first = RunColmap(images, dir.File("work"), options);
+  WriteFileBytes(dir.File("work/database.db"), "");  // the fake extractor writes none
+  options.random_seed = 7;
+  const ColmapRunSummary again = RemapColmap(images, dir.File("work"), first, "retry1", options);
+  EXPECT_EQ(again.registered, (std::vector<std::string>{"a.JPG", "sub/b.png"}));
+  EXPECT_EQ(again.model_folder, dir.File("work/retry1/sparse/0"));
+  ExpectContains(ReadFileBytes(dir.File("work/logs/3_mapper_retry1.log")),
+                 {"--random_seed 7", dir.File("work/database.db")});
+  // The first run's model stays where it was; the same name again is refused.
+  EXPECT_TRUE(std::filesystem::exists(dir.File("work/sparse/0/images.txt")));
+  ExpectContains(ErrorOf([&] { RemapColmap(images, dir.File("work"), first, "retry1", options); }),
+                 {dir.File("work/retry1/sparse"), "already holds a model"});
 }
 
 TEST(ColmapRunnerTest, PassesHeadlessCpuAndFixedIntrinsicsFlags) {
