@@ -158,6 +158,26 @@ Eigen::Matrix3d AlignDirections(const std::vector<Eigen::Vector3d>& from,
   return Eigen::Quaterniond::FromTwoVectors(sum_from, sum_to).toRotationMatrix();
 }
 
+// The rotation R with R p_from ∥ p_to exactly and, about that axis, R l_from as close to l_to as
+// possible (TRIAD): p the primary direction, l a secondary one (not parallel to p).
+Eigen::Matrix3d AlignPrimaryThenSecondary(const Eigen::Vector3d& p_from, const Eigen::Vector3d& l_from,
+                                          const Eigen::Vector3d& p_to, const Eigen::Vector3d& l_to) {
+  auto frame = [](const Eigen::Vector3d& p, const Eigen::Vector3d& l) {
+    const Eigen::Vector3d a = p.normalized();
+    const Eigen::Vector3d b = (l - l.dot(a) * a).normalized();
+    Eigen::Matrix3d f;
+    f.col(0) = a;
+    f.col(1) = b;
+    f.col(2) = a.cross(b);
+    return f;
+  };
+  return frame(p_to, l_to) * frame(p_from, l_from).transpose();
+}
+
+bool IsTrunkJoint(int s) {
+  return s == kPelvis || s == kSpine1 || s == kSpine2 || s == kSpine3 || s == kNeck || s == kHead;
+}
+
 // SMPL's leaves (head, feet = toes, hands) have no child joint. Their rest directions are taken
 // as: head straight up, toes straight forward, hands continuing wrist → hand. Zero if s is not
 // a leaf.
@@ -374,7 +394,38 @@ Motion RetargetBvh(const BvhMotion& bvh, const RetargetOptions& options, Retarge
   // Rest alignment A_s (step 3).
   const std::vector<RetargetBone> bones = BonesOf(bvh, m, rest);
   std::array<Eigen::Matrix3d, kSmplNumJoints> align;
+  // The trunk (pelvis, spine1–3, neck, head) gets one rest alignment: the chain's overall
+  // direction (pelvis → the topmost mapped trunk joint) aligned exactly, the hips' left − right
+  // vector fixing the turn about it. Both rests are upright postures; the bones' directions
+  // along the trunk are each skeleton's geometry, not posture: CMU's spine is straight, SMPL's
+  // rest joints zig-zag (spine2 → spine3 25° forward, spine3 → neck 11° back, neck → head 38°
+  // forward), and aligning bone by bone bent SMPL's rest spine into CMU's straight line
+  // (spine2 −25°, spine3 +40°, neck −53°, head +38° at the BVH rest pose: offsets the default
+  // pose prior then carried into every fit).
+  Eigen::Matrix3d torso = Eigen::Matrix3d::Identity();
+  bool torso_ok = false;
+  {
+    int top = -1;
+    for (int s : {kHead, kNeck, kSpine3, kSpine2, kSpine1}) {
+      if (top < 0 && m[s] >= 0 && m[s] != m[kPelvis]) top = s;
+    }
+    if (top >= 0 && m[kLeftHip] >= 0 && m[kRightHip] >= 0) {
+      const Eigen::Vector3d up_from = target_pos(top) - target_pos(kPelvis);
+      const Eigen::Vector3d up_to = c * (rest.joint_in_world[m[top]] - rest.joint_in_world[m[kPelvis]]);
+      const Eigen::Vector3d side_from = target_pos(kLeftHip) - target_pos(kRightHip);
+      const Eigen::Vector3d side_to = c * (rest.joint_in_world[m[kLeftHip]] - rest.joint_in_world[m[kRightHip]]);
+      if (up_from.norm() > 1e-9 && up_to.norm() > 1e-9 && side_from.norm() > 1e-9 &&
+          side_to.norm() > 1e-9) {
+        torso = AlignPrimaryThenSecondary(up_from, side_from, up_to, side_to);
+        torso_ok = true;
+      }
+    }
+  }
   for (int s = 0; s < kSmplNumJoints; ++s) {
+    if (torso_ok && IsTrunkJoint(s)) {  // the trunk: one rotation (see torso above)
+      align[s] = torso;
+      continue;
+    }
     std::vector<Eigen::Vector3d> from, to;
     std::vector<double> weight;
     for (const RetargetBone& b : bones) {

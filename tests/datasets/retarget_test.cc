@@ -168,6 +168,39 @@ TEST(RetargetTest, TPoseBvhGivesZeroPoseAndTheRootMotion) {
   }
 }
 
+// A skeleton whose spine is straight (CMU's is): its rest pose is an upright posture like
+// SMPL's, so the trunk's rest alignment is one rotation and the trunk's pose at the BVH rest is
+// zero; a spine bend in the BVH lands on the SMPL spine joint that carries it. (Aligning bone by
+// bone would have bent SMPL's zig-zag rest spine into the straight line: spine2 −25°, spine3
+// +40°, neck −53°, head +38° on CMU subject 131.)
+TEST(RetargetTest, StraightSpineRestGivesTheTrunksZeroPose) {
+  TempDir dir;
+  const RowMatrixX3d target = BuiltinDesignJoints();
+  RowMatrixX3d offsets = OffsetsOf(target) / kUnit;
+  offsets.row(0).setZero();
+  for (int s : {kSpine1, kSpine2, kSpine3, kNeck, kHead}) {  // straight up, same lengths
+    offsets.row(s) = Eigen::RowVector3d(0.0, offsets.row(s).norm(), 0.0);
+  }
+  std::vector<SyntheticFrame> frames(2);
+  frames[0].root = frames[1].root = Eigen::Vector3d(0.0, 95.0, 0.0);
+  frames[1].local[kSpine2] = Rx(0.3);  // the BVH's spine2 bends forward in frame 1
+  const BvhMotion bvh = WriteAndRead(dir, "straight.bvh", SmplTreeBvh(offsets, SmplJointNames(), frames));
+  RetargetInfo info;
+  const Motion m = RetargetBvh(bvh, SyntheticOptions(target), &info);
+  for (int s : {kSpine1, kSpine2, kSpine3, kNeck, kHead}) {
+    EXPECT_LT(Angle(info.rest_alignment[s], info.rest_alignment[kPelvis]), 1e-12) << SmplJointNames()[s];
+    EXPECT_LT(Angle(PoseRotation(m, 0, s), Eigen::Matrix3d::Identity()), 1e-9) << SmplJointNames()[s];
+  }
+  // The root carries the trunk's alignment: SMPL's pelvis → head line turned onto the BVH's
+  // vertical (the built-in rest trunk leans by under 1°).
+  EXPECT_LT(Angle(PoseRotation(m, 0, kPelvis), info.rest_alignment[kPelvis]), 1e-9);
+  EXPECT_LT(Angle(info.rest_alignment[kPelvis], Eigen::Matrix3d::Identity()), 2.0 * kDeg);
+  EXPECT_LT(Angle(PoseRotation(m, 1, kSpine2), Rx(0.3)), 1e-9);
+  for (int s : {kSpine1, kSpine3, kNeck, kHead}) {
+    EXPECT_LT(Angle(PoseRotation(m, 1, s), Eigen::Matrix3d::Identity()), 1e-9) << SmplJointNames()[s];
+  }
+}
+
 TEST(RetargetTest, ZUpBvhIsDetectedAndConverted) {
   // The same T-pose skeleton in a z-up, −y-facing world: bvh_from_smpl maps SMPL's
   // (left, up, forward) = (x, y, z) to (x, z, −y).
@@ -422,22 +455,30 @@ TEST(RetargetCmuTest, BoneDirectionsFollowTheBvh) {
         bone_min[b] = std::min(bone_min[b], a);
       }
     }
+    const auto trunk = [](int s) {
+      return s == kPelvis || s == kSpine1 || s == kSpine2 || s == kSpine3 || s == kNeck || s == kHead;
+    };
     std::array<int, kSmplNumJoints> bones_from{};  // bones per SMPL joint
     for (const RetargetBone& b : bones) ++bones_from[b.smpl_from];
-    double total = 0.0, worst_mean = 0.0;
-    int rigid = 0;
+    double total = 0.0, worst_mean = 0.0;  // over the limbs (not the trunk, see below)
+    int rigid = 0, limbs = 0;
     std::string table;
     for (size_t b = 0; b < nb; ++b) {
       const double mean = bone_sum[b] / frames;
-      total += mean;
-      worst_mean = std::max(worst_mean, mean);
+      if (!trunk(bones[b].smpl_from)) {
+        total += mean;
+        worst_mean = std::max(worst_mean, mean);
+        ++limbs;
+      }
       const bool is_rigid = drift[b] < 1e-9 * local0[b].norm();
       if (is_rigid) {
         ++rigid;
         // A rigidly carried bone is followed exactly: with the joint's only bone the rest
-        // alignment is exact, so the error is zero; with several it is a constant offset.
+        // alignment is exact, so the error is zero; with several, or along the trunk (one rest
+        // alignment for the whole chain: the skeletons' different spine curvatures stay), it is
+        // a constant offset.
         EXPECT_LT(bone_max[b] - bone_min[b], 1e-9) << SmplJointNames()[bones[b].smpl_from];
-        if (bones_from[bones[b].smpl_from] == 1) {
+        if (bones_from[bones[b].smpl_from] == 1 && !trunk(bones[b].smpl_from)) {
           EXPECT_LT(bone_max[b], 1e-9) << SmplJointNames()[bones[b].smpl_from];
         }
       }
@@ -445,12 +486,12 @@ TEST(RetargetCmuTest, BoneDirectionsFollowTheBvh) {
                       " (", r.bvh.joints[bones[b].bvh_from].name, "→", r.bvh.joints[bones[b].bvh_to].name,
                       is_rigid ? ", rigid" : "", "): mean ", mean / kDeg, "°, max ", bone_max[b] / kDeg, "°\n");
     }
-    const double mean_all = total / nb;
-    std::printf("[ %s ] %zu bones (%d carried rigidly): direction error mean %.2f°, worst bone "
-                "mean %.2f°\n%s", name, nb, rigid, mean_all / kDeg, worst_mean / kDeg, table.c_str());
+    const double mean_all = total / limbs;
+    std::printf("[ %s ] %zu bones (%d carried rigidly): limbs' direction error mean %.2f°, worst "
+                "limb bone mean %.2f°\n%s", name, nb, rigid, mean_all / kDeg, worst_mean / kDeg, table.c_str());
     EXPECT_GE(rigid, 20);
-    EXPECT_LT(mean_all, 5.0 * kDeg);
-    EXPECT_LT(worst_mean, 25.0 * kDeg);
+    EXPECT_LT(mean_all, 1e-6);  // the limbs' bones are all carried rigidly: followed exactly
+    EXPECT_LT(worst_mean, 1e-6);
   }
 }
 
