@@ -233,6 +233,8 @@ void BindConfig(Binder& b, RunConfig& c) {
       d.Field("offset_drift_mps", o.offset_drift_mps, "allowed drift of the wearer trajectory (m/s)");
       d.Field("bridge_max_frames", o.bridge_max_frames,
               "gap filling: longest fragment given by position (0 = off)");
+      d.Field("bridge_by_position", o.bridge_by_position,
+              "gap filling by position (pass 3; off for trajectories without a scale)");
       d.Field("bridge_max_gap_frames", o.bridge_max_gap_frames,
               "gap filling: frames to the wearer's neighbouring tracklet");
       d.Field("bridge_max_jump_cost", o.bridge_max_jump_cost,
@@ -679,7 +681,7 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
           // compare the camera's motion, not the wearer's.
           associate_options.association.translation_weight = 0.0;
           associate_options.association.continuity_weight = 0.0;
-          associate_options.association.bridge_max_frames = 0;
+          associate_options.association.bridge_by_position = false;  // pass 4 (2D) stays
           rotation_note += "; position consistency off (trajectory not metric)";
         }
       }

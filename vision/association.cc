@@ -906,7 +906,7 @@ int FillGaps(const DetectionSequence& detections, const std::vector<Tracklet>& t
   std::vector<int>& owner = *owner_io;
   const int num_tracklets = static_cast<int>(tracklets.size());
   const int num_wearers = static_cast<int>(predicted.size());
-  if (options.bridge_max_frames <= 0 || num_wearers == 0) return 0;
+  if (!options.bridge_by_position || options.bridge_max_frames <= 0 || num_wearers == 0) return 0;
   int filled = 0;
   for (bool changed = true; changed;) {
     changed = false;

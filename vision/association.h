@@ -183,7 +183,10 @@ struct AssociationOptions {
   //     placed at the neighbours' offset reprojects within bridge_max_px of the detection's
   //     keypoints in every frame.
   // A tracklet two wearers could take, or overlapping fragments of one wearer, stay unassigned.
-  int bridge_max_frames = 15;     // longest fragment filled (0 = no gap filling)
+  int bridge_max_frames = 15;     // longest fragment filled (passes 3 and 4; 0 = neither)
+  // Pass 3 on (it needs metric positions: `vipcap run` turns it off for a trajectory without a
+  // scale, and keeps pass 4, which is 2D only).
+  bool bridge_by_position = true;
   int bridge_max_gap_frames = 3;  // frames between the fragment and the wearer's tracklet
   double bridge_max_jump_cost = 0.25;  // in [0, 1]: 0.25 = 0.075 m beyond the allowance (a fit)
   double bridge_max_px = 20.0;    // confidence-weighted mean keypoint distance, px (no fit)

@@ -876,6 +876,13 @@ TEST(AssociationTest, GapFillingGivesShortFragmentsToTheWearerByPosition) {
   score(tight, &own, &wrong, &summary);
   EXPECT_EQ(own, 56 - 2);
   EXPECT_EQ(summary.num_bridged_tracklets, 1);
+  // bridge_by_position off: no fragment by position.
+  AssociationOptions no_position;
+  no_position.bridge_by_position = false;
+  no_position.continuity_max_px = 0.0;
+  score(no_position, &own, &wrong, &summary);
+  EXPECT_EQ(own, 56 - 5);
+  EXPECT_EQ(summary.num_bridged_tracklets, 0);
   // Fragments longer than bridge_max_frames are left to the assignment.
   AssociationOptions shorter;
   shorter.bridge_max_frames = 1;  // both fragments are longer (for pass 4 too)
@@ -944,6 +951,12 @@ TEST(AssociationTest, ContinuityFillingTakesFragmentsInsideTheWearersSpan) {
   const AssociationResult without = AssociateTracklets(detections, tracklets, predicted, off, &summary);
   EXPECT_EQ(without.wearer_of_tracklet[2], -1);
   EXPECT_EQ(summary.num_continued_tracklets, 0);
+  // Pass 3 off (what `vipcap run` does for a trajectory without a scale): pass 4 still fills.
+  AssociationOptions no_position;
+  no_position.bridge_by_position = false;
+  const AssociationResult only_2d = AssociateTracklets(detections, tracklets, predicted, no_position, &summary);
+  EXPECT_EQ(only_2d.wearer_of_tracklet[2], 0);
+  EXPECT_EQ(summary.num_continued_tracklets, 1);
   AssociationOptions bad;
   bad.continuity_ratio = 1.0;  // must be > 1
   EXPECT_FALSE(bad.Check());
