@@ -22,6 +22,7 @@ struct CameraArgs {
   int min_tags = 2;
   double decimate = 0.0;  // AprilTagDetectorOptions: 0 = auto
   bool quiet = false;
+  bool no_smoothing = false;
 };
 
 int RunCamera(const CameraArgs& a) {
@@ -31,6 +32,7 @@ int RunCamera(const CameraArgs& a) {
   }
   options.board_pose.min_tags = a.min_tags;
   options.detector.decimate = a.decimate;
+  options.smoothing.enabled = !a.no_smoothing;
   options.colmap.colmap = a.colmap;
   options.work_folder = a.work.empty() ? a.out + "/colmap" : a.work;
   std::string problem;
@@ -106,6 +108,8 @@ void RegisterCameraCommand(CLI::App& app, CommandRegistry& registry) {
   cmd->add_option("--decimate", a->decimate, "AprilTag quad decimation (1 = full resolution, 0 = auto: 1 below 480 px, else 2)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 8.0));
+  cmd->add_flag("--no-smoothing", a->no_smoothing,
+                "AprilTag: keep the per-frame board poses (no smoothing in time)");
   cmd->add_flag("--quiet", a->quiet, "No progress on stderr");
   cmd->callback([&registry, a] { registry.Select([=] { return RunCamera(*a); }); });
 }

@@ -16,6 +16,7 @@
 #include "core/progress.h"
 #include "core/rotation.h"
 #include "core/similarity.h"
+#include "vision/camera_smoothing.h"
 #include "vision/frame_source.h"
 
 namespace vipcap {
@@ -124,8 +125,8 @@ BoardAlignment AlignToBoard(const CameraTrajectoryFile& t, const CameraTrajector
     if (!t.valid[f] || !tags.valid[f]) continue;
     const Eigen::Matrix4d& a = t.cam_from_world[f];
     const Eigen::Matrix4d& b = tags.cam_from_world[f];
-    src.push_back(-a.topLeftCorner<3, 3>().transpose() * a.topRightCorner<3, 1>());
-    dst.push_back(-b.topLeftCorner<3, 3>().transpose() * b.topRightCorner<3, 1>());
+    src.push_back(CameraCentre(a));
+    dst.push_back(CameraCentre(b));
     rotation_sum += b.topLeftCorner<3, 3>().transpose() * a.topLeftCorner<3, 3>();
   }
   if (src.size() < 3) {
@@ -205,6 +206,10 @@ bool CameraStageOptions::Check(std::string* problem) const {
     if (problem) *problem = "board_pose: " + p;
     return false;
   }
+  if (!smoothing.Check(&p)) {
+    if (problem) *problem = "smoothing: " + p;
+    return false;
+  }
   if (method == CameraMethod::kColmap) {
     if (!colmap.Check()) {
       if (problem) *problem = "colmap: invalid runner options";
@@ -235,6 +240,7 @@ std::string CameraStageSummary::BriefReport() const {
     s << ", Sim(3) to AprilTag over " << apriltag_valid << " frames: RMSE " << alignment_rmse_m
       << " m, scale " << alignment_scale;
   }
+  if (!smoothing.empty()) s << "; " << smoothing;
   if (!note.empty()) s << "; " << note;
   return s.str();
 }
@@ -248,8 +254,8 @@ UnalignedTrajectoryError CompareUnaligned(const CameraTrajectoryFile& trajectory
     if (!trajectory.valid[f] || !reference[f].allFinite()) continue;
     const Eigen::Matrix4d& a = trajectory.cam_from_world[f];
     const Eigen::Matrix4d& b = reference[f];
-    const Eigen::Vector3d c = -a.topLeftCorner<3, 3>().transpose() * a.topRightCorner<3, 1>();
-    const Eigen::Vector3d c_ref = -b.topLeftCorner<3, 3>().transpose() * b.topRightCorner<3, 1>();
+    const Eigen::Vector3d c = CameraCentre(a);
+    const Eigen::Vector3d c_ref = CameraCentre(b);
     const Eigen::Matrix3d dR = a.topLeftCorner<3, 3>() * b.topLeftCorner<3, 3>().transpose();
     const double p = (c - c_ref).norm();
     const double r = Eigen::AngleAxisd(Eigen::Quaterniond(dR).normalized()).angle() * 180.0 / M_PI;
@@ -323,6 +329,16 @@ CameraStageOutput RunCameraStage(const Capture& capture, const CameraStageOption
   if (options.method == CameraMethod::kAprilTag) {
     out.trajectory = RunAprilTagTrajectory(capture, options, quiet);
     s.apriltag_valid = out.trajectory.num_valid();
+    if (options.smoothing.enabled && s.apriltag_valid >= 2) {
+      CameraSmoothingSummary smoothing;
+      const std::vector<Eigen::Matrix4d> smoothed =
+          SmoothCameraTrajectory(out.trajectory.cam_from_world, out.trajectory.valid,
+                                 capture.video_rate_hz, options.smoothing, &smoothing);
+      for (int f = 0; f < out.trajectory.num_frames(); ++f) {  // invalid frames stay invalid
+        if (out.trajectory.valid[f]) out.trajectory.cam_from_world[f] = smoothed[f];
+      }
+      s.smoothing = smoothing.BriefReport();
+    }
   } else {
     const CameraIntrinsics cam = ReadCaptureCamera(capture);
     ColmapRunnerOptions colmap = options.colmap;

@@ -44,6 +44,10 @@ struct CameraStageOptions {
   int colmap_retries = 3;
   double twisted_min_rmse_m = 0.02;    // m
   double twisted_path_fraction = 0.05;  // of the path's extent
+  // AprilTag: the per-frame board poses smoothed in time (vision/camera_smoothing.h; on by
+  // default: it halves the synthetic captures' camera error and the fused joints' jitter). The
+  // valid flags stay; COLMAP's bundle-adjusted poses are not smoothed.
+  CameraSmoothingOptions smoothing;
   bool Check(std::string* problem = nullptr) const;
 };
 
@@ -58,6 +62,7 @@ struct CameraStageSummary {
   double alignment_scale = 0;   // colmap with a board: metres per COLMAP unit, else NaN
   std::string colmap_report;    // ColmapRunSummary::BriefReport() (colmap only)
   std::string note;             // e.g. "not metric: COLMAP's gauge (no board)"
+  std::string smoothing;        // CameraSmoothingSummary::BriefReport() (apriltag, when on)
   std::string BriefReport() const;  // one line
 };
 

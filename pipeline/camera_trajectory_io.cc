@@ -222,39 +222,4 @@ CameraTrajectoryFile ReadCameraTrajectory(const std::string& path) {
   return t;
 }
 
-std::vector<Eigen::Matrix4d> FillInvalidCameraPoses(const std::vector<Eigen::Matrix4d>& cam_from_world,
-                                                    const std::vector<bool>& valid) {
-  const int n = static_cast<int>(cam_from_world.size());
-  std::vector<Eigen::Matrix4d> out = cam_from_world;
-  std::vector<int> good;
-  for (int f = 0; f < n; ++f) {
-    if (f < static_cast<int>(valid.size()) && valid[f]) good.push_back(f);
-  }
-  if (good.empty()) {
-    out.assign(n, Eigen::Matrix4d::Identity());
-    return out;
-  }
-  auto centre = [&](int f) {
-    const Eigen::Matrix3d r = cam_from_world[f].topLeftCorner<3, 3>();
-    return Eigen::Vector3d(-r.transpose() * cam_from_world[f].topRightCorner<3, 1>());
-  };
-  size_t next = 0;
-  for (int f = 0; f < n; ++f) {
-    while (next < good.size() && good[next] < f) ++next;
-    if (next < good.size() && good[next] == f) continue;
-    const int a = next > 0 ? good[next - 1] : good[next];
-    const int b = next < good.size() ? good[next] : good[next - 1];
-    const double w = (a == b) ? 0.0 : static_cast<double>(f - a) / (b - a);
-    const Eigen::Quaterniond qa(Eigen::Matrix3d(cam_from_world[a].topLeftCorner<3, 3>()));
-    const Eigen::Quaterniond qb(Eigen::Matrix3d(cam_from_world[b].topLeftCorner<3, 3>()));
-    const Eigen::Matrix3d r = qa.slerp(w, qb).normalized().toRotationMatrix();
-    const Eigen::Vector3d c = (1.0 - w) * centre(a) + w * centre(b);
-    Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
-    m.topLeftCorner<3, 3>() = r;
-    m.topRightCorner<3, 1>() = -r * c;
-    out[f] = m;
-  }
-  return out;
-}
-
 }  // namespace vipcap

@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include "vision/camera_smoothing.h"
+
 namespace vipcap {
 
 struct CameraTrajectoryFile {
@@ -33,12 +35,7 @@ struct CameraTrajectoryFile {
   bool Check(std::string* problem = nullptr) const;
 };
 
-// cam_from_world for every frame: invalid frames (no pose) get the pose interpolated between the
-// nearest valid frames before and after (camera centre linearly, rotation by slerp), or the
-// nearest valid one at the ends; all identity when no frame is valid. For outputs that need a
-// camera in every frame (3DPW's cam_poses); the valid flags stay what they were.
-std::vector<Eigen::Matrix4d> FillInvalidCameraPoses(const std::vector<Eigen::Matrix4d>& cam_from_world,
-                                                    const std::vector<bool>& valid);
+// FillInvalidCameraPoses: vision/camera_smoothing.h.
 
 // InputError naming the file and key on malformed input; writing is atomic.
 CameraTrajectoryFile ReadCameraTrajectory(const std::string& path);

@@ -169,6 +169,16 @@ void BindConfig(Binder& b, RunConfig& c) {
       d.Field("huber_px", o.huber_px, "refinement Huber scale (px)");
       d.Field("max_rms_px", o.max_rms_px, "refined RMS above -> frame invalid (px)");
     });
+    s.Section("smoothing", [&](Binder& d) {
+      CameraSmoothingOptions& o = c.camera_stage.smoothing;
+      d.Field("enabled", o.enabled, "smooth the AprilTag poses in time");
+      d.Field("position_sigma_m", o.position_sigma_m, "measured centre noise (m)");
+      d.Field("rotation_sigma_deg", o.rotation_sigma_deg, "measured rotation noise (deg)");
+      d.Field("acceleration_sigma_mps2", o.acceleration_sigma_mps2, "camera acceleration std (m/s^2)");
+      d.Field("angular_acceleration_sigma_degps2", o.angular_acceleration_sigma_degps2,
+              "camera angular acceleration std (deg/s^2)");
+      d.Field("max_iterations", o.max_iterations, "LM iterations");
+    });
     s.Section("colmap", [&](Binder& d) {
       ColmapRunnerOptions& o = c.camera_stage.colmap;
       d.Field("colmap", o.colmap, "COLMAP executable (name on $PATH or a path)");

@@ -21,6 +21,7 @@
 #include "datasets/openpose.h"
 #include "pipeline/camera_stage.h"
 #include "pipeline/inertial_stage.h"
+#include "vision/camera_smoothing.h"
 #include "vision/colmap_runner.h"
 
 namespace vipcap {
@@ -30,9 +31,6 @@ namespace fs = std::filesystem;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 
-Eigen::Vector3d Centre(const Eigen::Matrix4d& cam_from_world) {
-  return -cam_from_world.topLeftCorner<3, 3>().transpose() * cam_from_world.topRightCorner<3, 1>();
-}
 
 TrajectoryErrorMetrics NaNMetrics(int frames, const std::string& note) {
   TrajectoryErrorMetrics m;
@@ -131,8 +129,8 @@ TrajectoryErrorMetrics TrajectoryError(const std::vector<Eigen::Matrix4d>& estim
     if (n < 3) return NaNMetrics(n, StrCat("Sim(3) needs >= 3 frames, ", n, " valid"));
     Eigen::Matrix3Xd src(3, n), dst(3, n);
     for (int i = 0; i < n; ++i) {
-      src.col(i) = Centre(estimate[frames[i]]);
-      dst.col(i) = Centre(reference[frames[i]]);
+      src.col(i) = CameraCentre(estimate[frames[i]]);
+      dst.col(i) = CameraCentre(reference[frames[i]]);
     }
     try {
       ref_from_est = UmeyamaAlignment(src, dst, ScaleMode::kEstimate);
@@ -145,7 +143,7 @@ TrajectoryErrorMetrics TrajectoryError(const std::vector<Eigen::Matrix4d>& estim
   m.scale = ref_from_est.scale;
   double sum_p = 0.0, sum_r = 0.0;
   for (const int f : frames) {
-    const double p = (ref_from_est * Centre(estimate[f]) - Centre(reference[f])).norm();
+    const double p = (ref_from_est * CameraCentre(estimate[f]) - CameraCentre(reference[f])).norm();
     // Aligned orientation: world_from_cam' = R_S world_from_cam, so cam_from_world' = R R_Sᵀ.
     const Eigen::Matrix3d dR = estimate[f].topLeftCorner<3, 3>() *
                                ref_from_est.rotation.transpose() *

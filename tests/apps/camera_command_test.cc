@@ -1,6 +1,8 @@
 // `vipcap camera` as a user runs it: on a tiny `vipcap synth` capture, and its errors.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <filesystem>
 
 #include "pipeline/camera_trajectory_io.h"
@@ -35,10 +37,21 @@ TEST(CameraCommandTest, AprilTagOnSynthCapture) {
   EXPECT_GE(t.num_frames(), 5);
   EXPECT_GE(t.num_valid(), t.num_frames() / 2);
 
-  // Without --quiet the progress goes to stderr.
+  EXPECT_NE(out.find("smoothed "), std::string::npos) << out;  // smoothing in time: the default
+
+  // Without --quiet the progress goes to stderr. --no-smoothing keeps the per-frame poses: the
+  // same frames valid, other poses.
   const std::string dir2 = tmp.File("cam2");
-  ASSERT_EQ(RunCommand(vipcap + " camera " + capture + " --out " + dir2, &out), 0) << out;
+  ASSERT_EQ(RunCommand(vipcap + " camera " + capture + " --out " + dir2 + " --no-smoothing", &out), 0) << out;
   testing::ExpectContains(out, {"[camera]", "frame"});
+  EXPECT_EQ(out.find("smoothed "), std::string::npos) << out;
+  const CameraTrajectoryFile raw = ReadCameraTrajectory(dir2 + "/camera_trajectory.json");
+  EXPECT_EQ(raw.valid, t.valid);
+  double max_change = 0.0;
+  for (int f = 0; f < t.num_frames(); ++f) {
+    max_change = std::max(max_change, (raw.cam_from_world[f] - t.cam_from_world[f]).cwiseAbs().maxCoeff());
+  }
+  EXPECT_GT(max_change, 1e-6);
 }
 
 TEST(CameraCommandTest, Errors) {
