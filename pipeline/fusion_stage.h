@@ -45,7 +45,8 @@ const char* CameraLinkChoiceName(CameraLinkChoice choice);
 struct FusionStageOptions {
   FusionOptions fusion;                           // the solver
   CameraLinkChoice link = CameraLinkChoice::kAuto;  // see the header comment
-  std::string prior = "default";                  // pose prior ("default" or a JSON file)
+  std::string prior = "default";                  // pose prior ("default" or a JSON file);
+                                                  // `vipcap run` sets it to inertial.prior
   // Wearers without betas in capture.json: estimate β from the video (a shape fit and a second
   // fusion solve: about twice the fusion time). Off: β = 0 (the model's mean shape).
   bool estimate_shape = true;

@@ -200,7 +200,7 @@ void BindConfig(Binder& b, RunConfig& c) {
     InertialStageOptions& o = c.inertial;
     s.Field("rate_hz", o.rate_hz, "solver and _60Hz output rate (Hz)");
     s.Field("reference_seconds", o.reference_seconds, "calibration = reference: segment length (s)");
-    s.Field("prior", o.prior, "pose prior: default or a prior JSON");
+    s.Field("prior", o.prior, "pose prior of SIP and the fusion: default or a prior JSON");
     s.Field("pose_time_s", o.calibration.pose_time_s, "declared: start of the still pose (IMU clock, s)");
     s.Field("pose_window_s", o.calibration.pose_window_s, "declared: averaging window (s)");
     s.Field("estimate_acc_bias", o.calibration.estimate_acc_bias, "accelerometer bias from still windows");
@@ -455,7 +455,13 @@ RunConfig ReadRunConfig(const std::string& path) {
   } catch (const nlohmann::json::parse_error& e) {
     throw InputError(path, "not valid JSON: ", e.what());
   }
-  return RunConfigFromJson(json, path);
+  RunConfig config = RunConfigFromJson(json, path);
+  // File paths in a configuration file are relative to its folder (as capture.json's are to
+  // the capture's), so a run.json next to its prior works from any working directory.
+  if (config.inertial.prior != "default" && fs::path(config.inertial.prior).is_relative()) {
+    config.inertial.prior = (fs::path(path).parent_path() / config.inertial.prior).lexically_normal().string();
+  }
+  return config;
 }
 
 std::string DescribeRunConfig(const RunConfig& config) {
@@ -623,6 +629,7 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
     fp.Add(name);
     fp.Add(config_json["inertial"].dump());
     fp.Add(config_json["calibration"].dump());
+    if (config.inertial.prior != "default") fp.AddFile(config.inertial.prior);  // its content
     AddCaptureBasics(capture, &fp);
     fp.AddFile(capture.Resolve(capture.persons[p].imu));
     if (use_reference) fp.AddFile(capture.Resolve(capture.reference));
@@ -721,8 +728,11 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
     } else {
       std::vector<const InertialStageOutput*> ptrs;
       for (const auto& s : sip) ptrs.push_back(&s);
+      // One pose prior for SIP and the fusion: inertial.prior.
+      FusionStageOptions fusion_options = config.fusion;
+      fusion_options.prior = config.inertial.prior;
       const FusionStageOutput f = RunFusionStage(capture, ptrs, trajectory, association, frames,
-                                                 config.fusion, options.quiet);
+                                                 fusion_options, options.quiet);
       WriteResult(report.result_path, f.result);
       brief = f.fusion.summary.BriefReport();
       if (f.shape_fitted) brief += "; " + f.shape.BriefReport();

@@ -55,6 +55,7 @@ struct RunConfig {
 // InputError naming `path` and the key ("fusion.reprojection_sigma_px: expected a number").
 nlohmann::json RunConfigToJson(const RunConfig& config);
 RunConfig RunConfigFromJson(const nlohmann::json& json, const std::string& path);
+// ReadRunConfig also resolves a relative inertial.prior against the file's folder.
 RunConfig ReadRunConfig(const std::string& path);
 // Documentation of every key (one line each: "fusion.reprojection_sigma_px = 4  # detection
 // noise std (px) at confidence 1"), for --print-config and docs/pipeline.md.

@@ -60,6 +60,13 @@ TEST(RunCommandTest, PrintConfigAndErrors) {
   testing::WriteFileBytes(config, "{\"fusion\": {\"iteratons\": 3}}");
   EXPECT_NE(RunCommand(vipcap + " run --print-config --config " + config, &out), 0);
   testing::ExpectContains(out, {"run.json", "fusion.iteratons", "unknown key"});
+  // A relative prior path is relative to the configuration file's folder, not the working
+  // directory: --print-config shows it resolved.
+  std::filesystem::create_directories(tmp.File("cfg"));
+  const std::string relative = tmp.File("cfg/run.json");
+  testing::WriteFileBytes(relative, "{\"inertial\": {\"prior\": \"priors/mine.json\"}}");
+  ASSERT_EQ(RunCommand(vipcap + " run --print-config --config " + relative, &out), 0) << out;
+  testing::ExpectContains(out, {"\"prior\": \"" + tmp.File("cfg/priors/mine.json") + "\""});
   // A capture that does not exist.
   EXPECT_NE(RunCommand(vipcap + " run " + tmp.File("nope") + " --out " + tmp.File("w"), &out), 0);
   testing::ExpectContains(out, {"nope"});

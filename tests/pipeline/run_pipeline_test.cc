@@ -18,6 +18,7 @@
 #include "datasets/capture.h"
 #include "datasets/evaluate_result.h"
 #include "datasets/synth.h"
+#include "inertial/pose_prior.h"
 #include "tests/test_util.h"
 #include "tests/pipeline/small_capture.h"
 
@@ -161,6 +162,41 @@ TEST_F(RunPipelineTest, FusionBeatsSipAndResumes) {
   EXPECT_TRUE(fs::exists(out + "/report.json"));
   EXPECT_TRUE(fs::exists(out + "/association.json"));
   EXPECT_TRUE(fs::exists(out + "/camera/camera_trajectory.json"));
+}
+
+// inertial.prior is the pose prior of SIP and of the fusion (the fusion used to keep the
+// default whatever the configuration said).
+TEST_F(RunPipelineTest, OnePriorForSipAndFusion) {
+  TempDir tmp;
+  PosePrior prior = LoadPosePrior("default");
+  prior.joints[4].mean.x() += 0.3;  // the left knee's mean flexion, +17°
+  prior.joints[5].mean.x() += 0.3;
+  const std::string prior_path = tmp.File("prior.json");
+  WritePosePrior(prior_path, prior);
+  RunConfig config;
+  config.camera = RunCameraSource::kReference;
+  config.fusion.fusion.estimate_uncertainty = false;
+  RunOptions options;
+  options.quiet = true;
+  options.out = tmp.File("default");
+  const RunReport base = RunPipeline(*folder_, config, options);
+  config.inertial.prior = prior_path;
+  options.out = tmp.File("custom");
+  const RunReport custom = RunPipeline(*folder_, config, options);
+  const auto final_cost = [](const RunReport& r) {
+    return nlohmann::json::parse(ReadFileText(r.report_path))["fusion"]["final_cost"].get<double>();
+  };
+  const double a = final_cost(base), b = final_cost(custom);
+  std::printf("fusion final cost: default prior %.6g, shifted knee prior %.6g\n", a, b);
+  EXPECT_GT(std::abs(a - b), 1e-3 * a);  // the fusion's own prior terms changed
+  // The fused knees follow the shifted mean.
+  const Result ra = ReadResult(base.result_path), rb = ReadResult(custom.result_path);
+  double flex_a = 0.0, flex_b = 0.0;
+  for (int f = 0; f < static_cast<int>(ra.poses[0].rows()); ++f) {
+    flex_a += ra.poses[0](f, 3 * 4);
+    flex_b += rb.poses[0](f, 3 * 4);
+  }
+  EXPECT_GT(flex_b, flex_a);
 }
 
 // A manifest written by hand from docs/capture-format.md alone: other ids, the data files of
