@@ -160,6 +160,7 @@ bool NoiseProfile::Check(std::string* problem) const {
       {"heading_drift_deg", heading_drift_deg},
       {"heading_jump_rate_hz", heading_jump_rate_hz},
       {"heading_jump_deg", heading_jump_deg},
+      {"heading_drift_rate_deg_per_s", heading_drift_rate_deg_per_s},
       {"sensor_offset_deg", sensor_offset_deg},
       {"acc_noise_mps2", acc_noise_mps2},
       {"acc_bias_mps2", acc_bias_mps2},

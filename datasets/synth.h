@@ -94,6 +94,10 @@ struct NoiseProfile {
   double heading_drift_time_constant_s = 30.0;  // OU correlation time τ (s), > 0
   double heading_jump_rate_hz = 0.0;      // magnetic disturbances: jumps of δ per second/sensor
   double heading_jump_deg = 0.0;          // std of one jump (deg); it decays back with τ
+  // A constant drift rate per sensor, r_s ~ N(0, this²) (deg/s), added to δ as r_s t: the
+  // residual gyro bias about the vertical of magnetometer-free heading (a slow ramp, where the OU
+  // part wanders). 0 in every profile.
+  double heading_drift_rate_deg_per_s = 0.0;
   // -- Mounting
   double sensor_offset_deg = 0.0;         // bone_from_sensor angle ~ U(0.5, 1.5) × this (deg),
                                           // random axis; 0 = identity

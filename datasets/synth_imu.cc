@@ -10,7 +10,8 @@
 //   R_is[k]  = G_sᵀ · Ry(δ_k)ᵀ · R_gs[k] · Exp(n_k)      reported inertial_from_sensor
 //   ω[k]     = (Log(R_gs[k−1]ᵀ R_gs[k]) + Log(R_gs[k]ᵀ R_gs[k+1])) / (2 dt), one-sided at the
 //              ends, + gyro bias + noise                 (rad/s in F^S)
-//   δ_k      = a δ_{k−1} + σ_δ √(1 − a²) ξ_k + jumps,   a = exp(−dt / τ), δ_0 = 0
+//   δ_k      = u_k + r t_k,  u_k = a u_{k−1} + σ_δ √(1 − a²) ξ_k + jumps,   a = exp(−dt / τ),
+//              u_0 = 0, r ~ N(0, heading_drift_rate²) per sensor
 // Dropouts: starts with probability rate_hz · dt per sample, geometric lengths; those samples
 // are masked (valid = false; NaN fields in the CSV).
 #include <cmath>
@@ -93,11 +94,16 @@ void SynthesizeImu(const BodyModel& model, const SynthOptions& options, int pers
       const double step = DegToRad(noise.heading_drift_deg) * std::sqrt(1.0 - a * a);
       const double jump_p = noise.heading_jump_rate_hz * dt;
       const double jump_std = DegToRad(noise.heading_jump_deg);
+      double rate = 0.0;  // rad/s
+      if (noise.heading_drift_rate_deg_per_s > 0.0) {
+        SynthRandom rates(SynthSubSeed(options.seed, kHeadingRate, index));
+        rate = DegToRad(noise.heading_drift_rate_deg_per_s) * rates.Normal();
+      }
       double d = 0.0;
       for (int k = 1; k < M; ++k) {
         d = a * d + step * drift.Normal();
         if (jump_p > 0.0 && jumps.Bernoulli(jump_p)) d += jumps.Normal() * jump_std;
-        sensor.heading_drift[k] = d;
+        sensor.heading_drift[k] = d + rate * k * dt;
       }
     }
 

@@ -28,6 +28,7 @@ enum Component : uint64_t {
   kDetectionPerson = 13, // index: DetectionIndex(frame, person)
   kScene = 14,
   kColors = 15,          // index: person (wearers 0.., bystanders kBystanderBase + b)
+  kHeadingRate = 16,     // index: SensorIndex(p, s): the constant drift rate
 };
 inline constexpr int kBystanderBase = 1 << 16;
 inline uint64_t SensorIndex(int person, int sensor) {

@@ -136,6 +136,7 @@ ordered_json NoiseJson(const NoiseProfile& n) {
   j["heading_drift_time_constant_s"] = n.heading_drift_time_constant_s;
   j["heading_jump_rate_hz"] = n.heading_jump_rate_hz;
   j["heading_jump_deg"] = n.heading_jump_deg;
+  j["heading_drift_rate_deg_per_s"] = n.heading_drift_rate_deg_per_s;
   j["sensor_offset_deg"] = n.sensor_offset_deg;
   j["random_inertial_heading"] = n.random_inertial_heading;
   j["acc_noise_mps2"] = n.acc_noise_mps2;

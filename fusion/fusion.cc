@@ -11,6 +11,7 @@
 #include <ceres/ceres.h>
 
 #include "core/error.h"
+#include "core/name_list.h"
 #include "core/progress.h"
 #include "core/rotation.h"
 #include "body/surface_keypoints.h"
@@ -55,7 +56,55 @@ struct ReprojectionRecord {
   Eigen::Vector2d observed;
   double confidence;
   Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // in joint's frame: a surface keypoint
+  int point = -1;  // which point of the person: the joint, or kAlignmentJoints + surface index
 };
+
+// Per sensor of person p: does the video observe its heading? A turn of the sensor's bone about
+// the vertical moves the points below it (a joint keypoint below the bone, a surface point of the
+// bone or below). One such point fixes the segment's direction but not its twist about it, and a
+// hanging forearm's or a head's heading is mostly that twist; so the heading counts as observed
+// when at least two distinct points below the bone are detected, each in at least
+// `min_fraction` of the frames the person has any detection in (the wrist keypoint alone does
+// not observe a forearm sensor's heading; ankle + heel + toes observe a shin's).
+std::vector<bool> HeadingObservedSensors(const BodySetup& setup,
+                                         const std::vector<ReprojectionRecord>& records, int p,
+                                         double min_fraction) {
+  std::vector<int> point_joint, point_frames;  // by point: its joint (−1 unseen), frames seen
+  std::vector<int> last_frame;
+  int num_frames = 0, last_any = -1;
+  for (const ReprojectionRecord& r : records) {
+    if (r.person != p) continue;
+    if (r.point >= static_cast<int>(point_joint.size())) {
+      point_joint.resize(r.point + 1, -1);
+      point_frames.resize(r.point + 1, 0);
+      last_frame.resize(r.point + 1, -1);
+    }
+    point_joint[r.point] = r.joint;
+    if (last_frame[r.point] != r.video_frame) {
+      last_frame[r.point] = r.video_frame;
+      ++point_frames[r.point];
+    }
+    if (last_any != r.video_frame) {
+      last_any = r.video_frame;
+      ++num_frames;
+    }
+  }
+  const BodyModel& model = *setup.model;
+  std::vector<bool> observed(setup.num_sensors(), false);
+  for (int s = 0; s < setup.num_sensors(); ++s) {
+    const int bone = setup.sensors[s].bone;
+    int count = 0;
+    for (size_t k = 0; k < point_joint.size(); ++k) {
+      const int j = point_joint[k];
+      if (j < 0 || point_frames[k] < min_fraction * num_frames) continue;
+      const bool surface = static_cast<int>(k) >= kAlignmentJoints;  // turns with its own joint
+      const bool moves = model.IsAncestorOrSelf(bone, j) && (surface || j != bone);
+      if (moves) ++count;
+    }
+    observed[s] = count >= 2;
+  }
+  return observed;
+}
 
 void SetCameraBlock(const Eigen::Matrix4d& cam_from_traj, double* block) {
   const Eigen::Matrix3d r = cam_from_traj.topLeftCorner<3, 3>();
@@ -156,9 +205,12 @@ bool FusionOptions::Check(std::string* problem) const {
   if (!(reprojection_huber > 0)) return fail("reprojection_huber must be > 0");
   if (!(min_keypoint_confidence >= 0 && min_keypoint_confidence < 1))
     return fail("min_keypoint_confidence must be in [0, 1)");
-  if (!(heading_knot_spacing_s > 0)) return fail("heading_knot_spacing_s must be > 0");
+  if (!(heading_smoothness_interval_s > 0)) return fail("heading_smoothness_interval_s must be > 0");
   if (!(heading_smoothness_deg > 0)) return fail("heading_smoothness_deg must be > 0");
   if (!(heading_prior_deg > 0)) return fail("heading_prior_deg must be > 0");
+  if (heading_sensors.empty()) return fail("heading_sensors must be observed, all or sensor names");
+  if (!(heading_min_detected_fraction >= 0 && heading_min_detected_fraction <= 1))
+    return fail("heading_min_detected_fraction must be in [0, 1]");
   if (!(camera_rotation_sigma_deg > 0)) return fail("camera_rotation_sigma_deg must be > 0");
   if (!(camera_position_sigma_m > 0)) return fail("camera_position_sigma_m must be > 0");
   if (iterations < 0) return fail("iterations must be >= 0");
@@ -190,7 +242,13 @@ std::string FusionSummary::FullReport() const {
     s += StrCat("  ", p.id, ": ", p.reprojection_terms, " 2D terms in ", p.frames_with_detection,
                 " frames, inlier RMS ", p.reprojection_inlier_rms_px, " px, orientation RMS ",
                 p.orientation_rms_deg, " deg, heading drift max ", p.heading_drift_max_deg,
-                " deg\n");
+                " deg");
+    if (!p.heading_sensors.empty()) {
+      s += " (";
+      for (size_t k = 0; k < p.heading_sensors.size(); ++k) s += (k ? ", " : "") + p.heading_sensors[k];
+      s += ")";
+    }
+    s += "\n";
   }
   return s;
 }
@@ -333,10 +391,27 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
   // Heading drift.
   out.heading.clear();
   for (int p = 0; p < P; ++p) {
-    const int spacing = std::max(
-        1, static_cast<int>(std::lround(options.heading_knot_spacing_s * persons[p].measurements.rate_hz)));
     out.heading.push_back(HeadingDrift::Zero(options.heading_per_person ? 1 : persons[p].setup->num_sensors(),
-                                             persons[p].measurements.num_frames, spacing));
+                                             persons[p].measurements.num_frames, 1));
+  }
+  // "observed" and "all" are keywords; anything else lists sensors by name.
+  const bool heading_all = options.heading_sensors == "all";
+  const bool heading_observed = options.heading_sensors == "observed";
+  const std::vector<std::string> heading_sensors =
+      heading_all || heading_observed ? std::vector<std::string>{}
+                                      : SplitNameList(options.heading_sensors);
+  std::vector<std::string> known;  // every wearer's sensor names, once each
+  for (const FusionPerson& person : persons) {
+    for (const BodySensor& sensor : person.setup->sensors) {
+      if (std::find(known.begin(), known.end(), sensor.name) == known.end()) known.push_back(sensor.name);
+    }
+  }
+  for (const std::string& name : heading_sensors) {
+    if (std::find(known.begin(), known.end(), name) != known.end()) continue;
+    std::string list;
+    for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
+    throw Error(StrCat("fusion.heading_sensors: '", name, "' is no wearer's sensor (", list,
+                       "; or \"observed\", \"all\")"));
   }
 
   // Camera and similarity blocks.
@@ -370,7 +445,7 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
         const Eigen::Vector2d px(person.keypoints[f](j, 0), person.keypoints[f](j, 1));
         if (!px.allFinite()) continue;
         // Joints whose position no parameter moves are still informative (translation, camera).
-        records.push_back({p, f, t, j, px, std::min(1.0, conf)});
+        records.push_back({p, f, t, j, px, std::min(1.0, conf), Eigen::Vector3d::Zero(), j});
       }
       if (f >= static_cast<int>(person.surface_keypoints.size())) continue;
       const auto& surface = person.surface_keypoints[f];
@@ -380,12 +455,13 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
         const Eigen::Vector2d px(surface(k, 0), surface(k, 1));
         if (!px.allFinite()) continue;
         records.push_back({p, f, t, surface_points[p][k].joint, px, std::min(1.0, conf),
-                           surface_points[p][k].offset});
+                           surface_points[p][k].offset, kAlignmentJoints + k});
       }
     }
   }
 
   // Inertial terms per person, with heading drift.
+  std::vector<std::vector<std::string>> heading_estimated(P);  // sensor names, per person
   std::vector<bool> person_has_2d(P, false);
   for (const auto& r : records) person_has_2d[r.person] = true;
   for (int p = 0; p < P; ++p) {
@@ -416,8 +492,31 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
                                options.pose_acceleration_sigma_radps2, state, &problem);
     }
     if (drift) {
-      AddHeadingDriftTerms(options.heading_smoothness_deg * kDeg, options.heading_prior_deg * kDeg,
-                           drift, &problem);
+      // Per frame: the curvature and gauge priors of FusionOptions, scaled from h to Δ.
+      const double frames_per_interval =
+          std::max(1.0, options.heading_smoothness_interval_s * person.measurements.rate_hz);
+      AddHeadingDriftTerms(options.heading_smoothness_deg * kDeg * std::pow(frames_per_interval, -1.5),
+                           options.heading_prior_deg * kDeg * std::sqrt(frames_per_interval), drift,
+                           &problem);
+      if (!options.heading_per_person) {
+        const std::vector<bool> observed =
+            heading_observed ? HeadingObservedSensors(*person.setup, records, p,
+                                                      options.heading_min_detected_fraction)
+                             : std::vector<bool>();
+        for (int s = 0; s < drift->num_sensors(); ++s) {
+          const std::string& name = person.setup->sensors[s].name;
+          const bool estimated =
+              heading_all || (heading_observed && observed[s]) ||
+              std::find(heading_sensors.begin(), heading_sensors.end(), name) != heading_sensors.end();
+          if (estimated) {
+            heading_estimated[p].push_back(name);
+            continue;
+          }
+          for (double& knot : drift->knots[s]) {
+            if (problem.HasParameterBlock(&knot)) problem.SetParameterBlockConstant(&knot);
+          }
+        }
+      }
       if (options.heading_anchor_first_knot) {
         for (auto& knots : drift->knots) {
           if (!knots.empty() && problem.HasParameterBlock(&knots[0])) {
@@ -472,9 +571,8 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
     }
   }
 
-  // Elimination order: the frames in time order (the system is banded in time), then the few
-  // blocks that couple long stretches of time: heading knots (each spans 2 knot intervals of
-  // frames) and the 7-block. Eliminating a knot early would make its whole span dense.
+  // Elimination order: the frames in time order (the system is banded in time; a frame's heading
+  // values with it), then the 7-block, which couples everything.
   auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
   int max_group = 0;
   for (int p = 0; p < P; ++p) {
@@ -492,11 +590,11 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
     ordering->AddElementToGroup(cam_blocks[f].data(), std::max(0, group));
   }
   const int last_group = max_group + 1;
-  if (options.estimate_heading_drift) {
+  if (options.estimate_heading_drift) {  // one value per frame: in the frame's group
     for (int p = 0; p < P; ++p) {
       for (auto& knots : out.heading[p].knots) {
-        for (double& k : knots) {
-          if (problem.HasParameterBlock(&k)) ordering->AddElementToGroup(&k, last_group);
+        for (size_t t = 0; t < knots.size(); ++t) {
+          if (problem.HasParameterBlock(&knots[t])) ordering->AddElementToGroup(&knots[t], static_cast<int>(t));
         }
       }
     }
@@ -547,8 +645,8 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
                                      problem.NumParameterBlocks(), " parameter blocks; solving"),
                     quiet);
 
-  // The banded solver when the problem has its layout: each person's frames a chain, the
-  // 7-block the border (cameras held, no heading knots).
+  // The banded solver when the problem has its layout: each person's frames a chain (with the
+  // frame's heading values), the 7-block the border (cameras held).
   BandedLayout layout;
   for (int p = 0; p < P; ++p) {
     BodySequence* state = &out.states[p];
@@ -556,6 +654,11 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
     for (int t = 0; t < state->num_frames; ++t) {
       for (int j : persons[p].setup->ActiveJoints()) layout.chains[p][t].push_back(state->joint_at(t, j));
       layout.chains[p][t].push_back(state->trans_at(t));
+      if (options.estimate_heading_drift) {
+        for (auto& knots : out.heading[p].knots) {
+          if (problem.HasParameterBlock(&knots[t])) layout.chains[p][t].push_back(&knots[t]);
+        }
+      }
     }
   }
   if (!records.empty()) layout.border.push_back(sim_block.data());
@@ -700,6 +803,7 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
       for (double k : knots) max_drift = std::max(max_drift, std::abs(k));
     }
     st.heading_drift_max_deg = max_drift / kDeg;
+    st.heading_sensors = heading_estimated[p];
     summary.persons.push_back(st);
   }
   Progress::Message("fusion", summary.BriefReport(), quiet);

@@ -5,7 +5,7 @@
 //   E = Σ_p [ E_ori(θ_p, δ_p) + E_acc(θ_p, trans_p, δ_p) + E_prior(θ_p) + E_smooth(trans_p) ]   SIP's terms
 //     + Σ_p Σ_f Σ_j ρ(|r_2D(p, f, j)|²)        reprojection of SMPL joint j into the detection
 //                                              associated to p at video frame f (Huber ρ)
-//     + Σ_p Σ_s [ E_drift-smooth(δ_ps) + E_drift-prior(δ_ps) ]   heading drift knots
+//     + Σ_p Σ_s [ E_drift-smooth(δ_ps) + E_drift-prior(δ_ps) ]   heading drift, per frame
 //     + Σ_f E_camera-prior(cam_f)              the vision stage's pose as a prior
 //
 // One state: BodySequence per person (the same arrays SIP solves), HeadingDrift per person
@@ -31,8 +31,8 @@
 //      translation offset per frame from the detections (skipped on a warm start:
 //      FusionCamera::traj_from_world);
 //   3. one Levenberg–Marquardt solve over everything: BandedLm (inertial/banded_lm.h; the
-//      persons' frames as chains, the 7-block as border) or Ceres' SPARSE_NORMAL_CHOLESKY
-//      (time-major order) when heading drift or refined cameras couple more.
+//      persons' frames, with their heading values, as chains, the 7-block as border) or Ceres'
+//      SPARSE_NORMAL_CHOLESKY (time-major order) when refined cameras couple more.
 // Frames with no detection keep only the IMU terms; a person with no detection at all keeps SIP's
 // translation gauge (frame 0 held).
 #pragma once
@@ -101,20 +101,36 @@ struct FusionOptions {
   double reprojection_sigma_px = 4.0;     // detection noise std (px) at confidence 1
   double reprojection_huber = 2.0;        // Huber threshold in σ units (> 0): outlier detections
   double min_keypoint_confidence = 0.2;   // keypoints below are not used, in [0, 1)
-  // -- Heading drift (per sensor, piecewise linear in time)
-  // Off by default: on vipcap's synthetic captures (drift of a few degrees over seconds) the
-  // estimated knots wander by 10–20° and the poses get worse (docs/fusion.md, "Status").
+  // -- Heading drift δ_s(t): one value per sensor and state frame, a block of that frame (so
+  // the banded solver keeps its band), with a curvature prior: the second difference of δ over
+  // heading_smoothness_interval_s (h) has std heading_smoothness_deg — per frame (Δ = 1/rate)
+  // σ (Δ/h)^{3/2}, the same ∫δ''² energy as knots every h seconds — and a weak prior around 0,
+  // heading_prior_deg per h seconds (per frame σ_p √(h/Δ)).
+  // Off by default (docs/fusion.md, "Status").
   bool estimate_heading_drift = false;
-  double heading_knot_spacing_s = 2.0;    // s between knots, > 0
-  double heading_smoothness_deg = 1.0;    // std of the knots' second difference (deg)
-  double heading_prior_deg = 30.0;        // std of each knot around 0 (deg): the gauge
-  // Hold each sensor's first knot at 0: the calibration (SIP's, at the start of the take) defines
-  // the headings there, so drift is measured from it. Without the anchor a constant offset per
-  // sensor is nearly free (measured: knots at −42..−25° where the truth was −16..4°).
+  double heading_smoothness_interval_s = 2.0;  // h (s), > 0
+  double heading_smoothness_deg = 1.0;    // std of δ's second difference over h (deg)
+  double heading_prior_deg = 30.0;        // std of δ around 0 (deg), per h: the gauge
+  // Hold each sensor's δ at frame 0 at 0: the calibration (SIP's, at the start of the take)
+  // defines the headings there, so drift is measured from it. Without the anchor a constant
+  // offset per sensor is nearly free (measured: −42..−25° where the truth was −16..4°).
   bool heading_anchor_first_knot = true;
   // One drift per person (every sensor turned alike: a disturbed magnetic field around the whole
   // body) instead of one per sensor.
   bool heading_per_person = false;
+  // Sensors whose drift is estimated (per-sensor drift only); the others keep δ = 0:
+  //   "observed": those whose heading the video observes — at least two detected points (joint
+  //     keypoints, surface keypoints) move when the sensor's bone turns about the vertical, each
+  //     detected in ≥ heading_min_detected_fraction of the wearer's frames with detections. With
+  //     BODY_25 and the default foot points: shins, thighs, upper arms, back and pelvis; not a
+  //     forearm's wrist sensor (only the wrist keypoint lies below it: a hanging forearm's
+  //     heading is its twist) nor the head (unless the face points are on). Estimating an
+  //     unobserved heading lets its knots absorb the prior's pull instead of drift (measured:
+  //     wrist knots at −42° where the truth was −7..3°);
+  //   "all": every sensor;
+  //   else a comma-separated list of sensor names.
+  std::string heading_sensors = "observed";
+  double heading_min_detected_fraction = 0.2;  // in [0, 1], for "observed"
   // -- Camera
   // Off by default: on the demo capture refining moved the AprilTag cameras away from the
   // truth (1.5 cm / 0.2° → 4 cm / 2°) without improving the bodies (docs/fusion.md, "Status").
@@ -137,7 +153,8 @@ struct FusionOptions {
   bool multiplicative_rotation_steps = false;
   // kBanded: inertial/banded_lm.h (the frames' block-banded normal equations, ~5× faster than
   // CHOLMOD here); it needs the persons to be coupled only through the 7-block, so with
-  // heading drift or refined cameras the solve falls back to kCeres (SPARSE_NORMAL_CHOLESKY).
+  // refined cameras the solve falls back to kCeres (SPARSE_NORMAL_CHOLESKY). Heading drift
+  // (one value per frame, in the frame's block) keeps the band.
   SipSolver solver = SipSolver::kBanded;
   int iterations = 30;                    // LM iterations
   int num_threads = 2;
@@ -155,6 +172,7 @@ struct FusionPersonStats {
   double reprojection_inlier_rms_px = 0.0;   // terms within the Huber threshold (px)
   double orientation_rms_deg = 0.0;          // with the estimated heading correction
   double heading_drift_max_deg = 0.0;        // max |δ| over sensors and knots
+  std::vector<std::string> heading_sensors;  // the sensors whose drift was estimated
 };
 
 struct FusionSummary {

@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "body/surface_keypoints.h"
+#include "core/name_list.h"
 #include "core/error.h"
 #include "core/progress.h"
 #include "inertial/pose_prior.h"
@@ -60,27 +61,13 @@ bool FusionStageOptions::Check(std::string* problem) const {
     if (problem) *problem = "shape." + sub;
     return false;
   }
-  for (const std::string& name : SurfaceKeypointNames(surface_keypoints)) {
+  for (const std::string& name : SplitNameList(surface_keypoints)) {
     if (SurfaceKeypointFallbackJoint(name) < 0) {
       if (problem) *problem = "surface_keypoints: '" + name + "' is no surface keypoint";
       return false;
     }
   }
   return true;
-}
-
-std::vector<std::string> SurfaceKeypointNames(const std::string& list) {
-  std::vector<std::string> names;
-  std::string item;
-  for (size_t i = 0; i <= list.size(); ++i) {
-    if (i == list.size() || list[i] == ',') {
-      if (!item.empty()) names.push_back(item);
-      item.clear();
-    } else if (list[i] != ' ') {
-      item += list[i];
-    }
-  }
-  return names;
 }
 
 const char* ShapeSourceName(ShapeSource source) {
@@ -164,7 +151,7 @@ FusionStageOutput RunFusionStage(const Capture& capture,
   std::vector<std::vector<bool>> actives;  // per wearer: the fusion's active joints
   // Surface keypoints of the detections' format: (row in the detection, name).
   std::vector<std::pair<int, std::string>> surface_rows;
-  const std::vector<std::string> wanted = SurfaceKeypointNames(options.surface_keypoints);
+  const std::vector<std::string> wanted = SplitNameList(options.surface_keypoints);
   const std::vector<std::string>& names = KeypointNames(association.source_format);
   for (int k = 0; k < static_cast<int>(names.size()); ++k) {
     if (std::find(wanted.begin(), wanted.end(), names[k]) != wanted.end()) {

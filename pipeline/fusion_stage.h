@@ -63,9 +63,6 @@ struct FusionStageOptions {
   bool Check(std::string* problem = nullptr) const;
 };
 
-// FusionStageOptions::surface_keypoints split at commas (spaces dropped, empty items skipped).
-std::vector<std::string> SurfaceKeypointNames(const std::string& list);
-
 // Where a wearer's shape came from.
 enum class ShapeSource {
   kCapture,    // capture.json's betas

@@ -270,11 +270,17 @@ void BindConfig(Binder& b, RunConfig& c) {
     s.Field("reprojection_huber", o.reprojection_huber, "Huber threshold (in sigmas)");
     s.Field("min_keypoint_confidence", o.min_keypoint_confidence, "keypoints below are not used");
     s.Field("estimate_heading_drift", o.estimate_heading_drift, "estimate per-sensor heading drift");
-    s.Field("heading_knot_spacing_s", o.heading_knot_spacing_s, "heading drift knot spacing (s)");
-    s.Field("heading_smoothness_deg", o.heading_smoothness_deg, "std of the knots' second difference (deg)");
-    s.Field("heading_prior_deg", o.heading_prior_deg, "std of each knot around 0 (deg)");
-    s.Field("heading_anchor_first_knot", o.heading_anchor_first_knot, "hold each sensor's first knot at 0 (the calibration's heading)");
+    s.Field("heading_smoothness_interval_s", o.heading_smoothness_interval_s,
+            "interval h of the heading smoothness prior (s)");
+    s.Field("heading_smoothness_deg", o.heading_smoothness_deg, "std of the drift's second difference over h (deg)");
+    s.Field("heading_prior_deg", o.heading_prior_deg, "std of the drift around 0, per h (deg)");
+    s.Field("heading_anchor_first_knot", o.heading_anchor_first_knot, "hold each sensor's drift at frame 0 at 0 (the calibration's heading)");
     s.Field("heading_per_person", o.heading_per_person, "one heading drift per person instead of per sensor");
+    s.Field("heading_sensors", o.heading_sensors,
+            "sensors whose heading drift is estimated: observed (the video sees their heading), "
+            "all, or comma-separated sensor names");
+    s.Field("heading_min_detected_fraction", o.heading_min_detected_fraction,
+            "observed: each point detected in at least this fraction of the wearer's frames");
     s.Field("refine_camera", o.refine_camera, "camera poses are parameters");
     s.Field("camera_rotation_sigma_deg", o.camera_rotation_sigma_deg, "camera prior std (deg)");
     s.Field("camera_position_sigma_m", o.camera_position_sigma_m, "camera centre prior std (m)");
@@ -282,8 +288,8 @@ void BindConfig(Binder& b, RunConfig& c) {
     s.Field("use_imu", o.use_imu, "IMU terms (false: video-only fitting, link world)");
     s.Field("video_start_headings", o.video_start.headings, "video-only start: heading candidates");
     s.Field("iterations", o.iterations, "LM iterations");
-    s.Enum("solver", o.solver, "normal equations (banded falls back to ceres with heading drift "
-           "or refine_camera)", SipSolverName, ParseSipSolver, "banded, ceres");
+    s.Enum("solver", o.solver, "normal equations (banded falls back to ceres with "
+           "refine_camera)", SipSolverName, ParseSipSolver, "banded, ceres");
     s.Field("num_threads", o.num_threads, "threads");
     s.Field("multiplicative_rotation_steps", o.multiplicative_rotation_steps,
             "joint rotations step as Log(Exp(theta) Exp(delta))");
@@ -745,7 +751,8 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
                            {"reprojection_rms_px", p.reprojection_rms_px},
                            {"reprojection_inlier_rms_px", p.reprojection_inlier_rms_px},
                            {"orientation_rms_deg", p.orientation_rms_deg},
-                           {"heading_drift_max_deg", p.heading_drift_max_deg}});
+                           {"heading_drift_max_deg", p.heading_drift_max_deg},
+                           {"heading_sensors", p.heading_sensors}});
       }
       report_json["fusion"] = {{"brief", brief}, {"alignment", s.alignment.BriefReport()},
                                {"link", CameraLinkName(f.link)},

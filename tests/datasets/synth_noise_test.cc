@@ -136,6 +136,26 @@ TEST(SynthNoiseTest, HarshHeadingJumps) {
   EXPECT_LT(jumps, 160);
 }
 
+TEST(SynthNoiseTest, HeadingDriftRate) {
+  // Only the ramp: δ_k = r_s t_k exactly, one rate per sensor, of the order of the given std.
+  SynthOptions o = SmallSynthOptions(SynthProfile::kClean, 20.0, false);
+  o.noise = Only([](NoiseProfile* n) { n->heading_drift_rate_deg_per_s = 1.0; });
+  const SynthCapture cap = SynthesizeCapture(o);
+  double pooled = 0.0;
+  int count = 0;
+  for (const SynthSensor& s : cap.persons[0].sensors) {
+    const int M = static_cast<int>(s.heading_drift.size());
+    ASSERT_GT(M, 2);
+    const double rate = s.heading_drift[1] * o.imu_rate_hz;  // rad/s
+    for (int k = 0; k < M; ++k) EXPECT_NEAR(s.heading_drift[k], rate * k / o.imu_rate_hz, 1e-12);
+    pooled += rate * rate;
+    ++count;
+  }
+  const double std_deg = std::sqrt(pooled / count) * 180.0 / 3.14159265358979323846;
+  EXPECT_GT(std_deg, 0.3);
+  EXPECT_LT(std_deg, 2.5);
+}
+
 TEST(SynthNoiseTest, AccelerometerNoiseAndBias) {
   SynthOptions clean_o = SmallSynthOptions(SynthProfile::kClean, 20.0, false);
   SynthOptions o = clean_o;

@@ -296,8 +296,8 @@ TEST_F(RunPipelineTest, VideoOnlyFittingIsTheBaseline) {
 
 // fusion.solver: the banded LM (inertial/banded_lm.h) and Ceres' sparse Cholesky run the same
 // LM on the same terms, so they must land on the same solution — with the 7-block free (a rigid
-// link: the banded solver's border) and held (world link); with heading drift on, banded falls
-// back to Ceres.
+// link: the banded solver's border) and held (world link), and with heading drift (one value
+// per sensor and frame, in the frame's block).
 TEST_F(RunPipelineTest, BandedSolverMatchesCeres) {
   TempDir tmp;
   RunConfig config;
@@ -337,10 +337,27 @@ TEST_F(RunPipelineTest, BandedSolverMatchesCeres) {
     std::printf("%s link: final cost ceres %.6g banded %.6g, max joint difference %.3g mm\n",
                 name.c_str(), cc, bc, max_mm);
   }
+  config.fusion.link = CameraLinkChoice::kWorld;
   config.fusion.fusion.estimate_heading_drift = true;
-  config.fusion.fusion.iterations = 3;
+  config.fusion.fusion.heading_sensors = "all";
+  config.fusion.fusion.iterations = 5;
+  config.fusion.fusion.solver = SipSolver::kCeres;
+  const RunReport drift_ceres = RunPipeline(*folder_, config, options);  // the same work folder:
+  const nlohmann::json dc = fusion_report(drift_ceres);                  // read before the next run
+  const Result drift_c = ReadResult(drift_ceres.result_path);
+  config.fusion.fusion.solver = SipSolver::kBanded;
   const RunReport drift_run = RunPipeline(*folder_, config, options);
-  EXPECT_EQ(fusion_report(drift_run)["solver"], "ceres");
+  const nlohmann::json db = fusion_report(drift_run);
+  EXPECT_EQ(dc["solver"], "ceres");
+  EXPECT_EQ(db["solver"], "banded");
+  const double dcc = dc["final_cost"], dbc = db["final_cost"];
+  EXPECT_NEAR(dbc, dcc, 1e-3 * dcc);
+  const Result drift_b = ReadResult(drift_run.result_path);
+  ASSERT_EQ(drift_c.heading_drift.size(), 2u);
+  ASSERT_EQ(drift_b.heading_drift.size(), 2u);
+  for (int p = 0; p < 2; ++p) {
+    EXPECT_LT((drift_c.heading_drift[p] - drift_b.heading_drift[p]).cwiseAbs().maxCoeff(), 0.2 * 3.14159265358979323846 / 180.0) << p;
+  }
   // Each sensor's first knot is held at 0 (heading_anchor_first_knot): the drift at frame 0 is
   // exactly 0; without the anchor it moves.
   const auto first_frame_drift = [](const Result& r) {

@@ -11,6 +11,7 @@
 
 #include "body/builtin_model.h"
 #include "core/file_util.h"
+#include "core/name_list.h"
 #include "datasets/evaluate_result.h"
 #include "datasets/result.h"
 #include "datasets/synth.h"
@@ -69,9 +70,9 @@ TEST(SurfaceKeypointsPipeline, FootPointsImproveTheFit) {
 }
 
 TEST(SurfaceKeypointsPipeline, OptionParsingAndCheck) {
-  EXPECT_EQ(SurfaceKeypointNames(" Nose, LHeel,,RSmallToe "),
+  EXPECT_EQ(SplitNameList(" Nose, LHeel,,RSmallToe "),
             (std::vector<std::string>{"Nose", "LHeel", "RSmallToe"}));
-  EXPECT_TRUE(SurfaceKeypointNames("").empty());
+  EXPECT_TRUE(SplitNameList("").empty());
   FusionStageOptions o;
   EXPECT_TRUE(o.Check());
   o.surface_keypoints = "";

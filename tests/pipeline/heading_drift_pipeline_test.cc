@@ -1,0 +1,130 @@
+// Heading drift through `vipcap run` (fusion.estimate_heading_drift): on a capture whose IMUs
+// drift about the vertical, the fusion recovers the drift of the sensors whose heading the video
+// observes and holds the others at 0.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "body/builtin_model.h"
+#include "core/file_util.h"
+#include "datasets/evaluate_result.h"
+#include "datasets/result.h"
+#include "datasets/synth.h"
+#include "pipeline/run_pipeline.h"
+#include "tests/pipeline/small_capture.h"
+#include "tests/test_util.h"
+
+namespace vipcap {
+namespace {
+
+using testing::TempDir;
+
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+double Mpjpe(const std::string& result_path, const std::string& reference_path) {
+  const BodyModel& model = BuiltinBodyModel();
+  return EvaluateResult(ReadResult(result_path), result_path, model, ReadResult(reference_path),
+                        reference_path, model, ResultEvaluationOptions())
+      .pooled.mpjpe_mm;
+}
+
+// RMS over frames of δ_est − δ_true and of δ_true (deg) for one sensor, matched by name.
+struct DriftError {
+  double error_deg = 0.0, truth_deg = 0.0, estimate_max_deg = 0.0;
+};
+DriftError CompareDrift(const Result& estimate, const Result& truth, const std::string& sensor) {
+  const auto row = [&](const Result& r) {
+    const auto& names = r.sensor_names.at(0);
+    const auto it = std::find(names.begin(), names.end(), sensor);
+    EXPECT_NE(it, names.end()) << sensor;
+    return static_cast<int>(it - names.begin());
+  };
+  const Eigen::VectorXd e = estimate.heading_drift.at(0).row(row(estimate)).transpose();
+  const Eigen::VectorXd g = truth.heading_drift.at(0).row(row(truth)).transpose();
+  EXPECT_EQ(e.size(), g.size());
+  DriftError d;
+  d.error_deg = std::sqrt((e - g).squaredNorm() / e.size()) / kDeg;
+  d.truth_deg = std::sqrt(g.squaredNorm() / g.size()) / kDeg;
+  d.estimate_max_deg = e.cwiseAbs().maxCoeff() / kDeg;
+  return d;
+}
+
+TEST(HeadingDriftPipeline, RecoversTheDriftOfObservedSensors) {
+  // 4 s of walking, one wearer, every sensor drifting: a ramp of N(0, 3²) deg/s per sensor (the
+  // slow drift of magnetometer-free heading) plus a small wander (OU, 2°, τ = 10 s); keypoint
+  // noise 1 px and nothing else that would blur the comparison.
+  SynthOptions o = testing::SmallWalkCapture(11);
+  o.seconds = 4.0;
+  o.noise = MakeNoiseProfile(SynthProfile::kClean);
+  o.noise.heading_drift_rate_deg_per_s = 3.0;
+  o.noise.heading_drift_deg = 2.0;
+  o.noise.heading_drift_time_constant_s = 10.0;
+  o.noise.keypoint_noise_px = 1.0;
+  TempDir dir;
+  const std::string folder = dir.File("capture");
+  WriteSynthCapture(SynthesizeCapture(o), folder);
+  const std::string reference_path = folder + "/reference/result.npz";
+  const Result truth = ReadResult(reference_path);
+
+  RunConfig config;
+  config.camera = RunCameraSource::kReference;
+  config.fusion.fusion.estimate_uncertainty = false;
+  RunOptions options;
+  options.quiet = true;
+  options.out = dir.File("off");
+  const RunReport off = RunPipeline(folder, config, options);
+  config.fusion.fusion.estimate_heading_drift = true;
+  options.out = dir.File("on");
+  const RunReport on = RunPipeline(folder, config, options);
+
+  // The default "observed" rule: the shins (ankle, toes, heels below them) and the back; not the
+  // wrists (only the wrist keypoint below a forearm) nor the head (no face points by default).
+  const nlohmann::json report = nlohmann::json::parse(ReadFileText(on.report_path))["fusion"];
+  EXPECT_EQ(report["solver"], "banded");  // the per-frame drift keeps the band
+  const std::vector<std::string> expected = {"left_shin", "right_shin", "back"};
+  EXPECT_EQ(report["persons"][0]["heading_sensors"].get<std::vector<std::string>>(), expected);
+
+  const Result estimate = ReadResult(on.result_path);
+  int drifting = 0;
+  for (const std::string& sensor : expected) {
+    const DriftError d = CompareDrift(estimate, truth, sensor);
+    std::printf("[measured] %s: drift RMS %.1f deg, estimate error RMS %.1f deg\n", sensor.c_str(),
+                d.truth_deg, d.error_deg);
+    EXPECT_LT(d.error_deg, 3.0) << sensor;  // measured 1.9–2.8°
+    if (d.truth_deg > 3.0) {
+      EXPECT_LT(d.error_deg, 0.5 * d.truth_deg) << sensor;  // truth 5.9° and 10.6°
+      ++drifting;
+    }
+  }
+  EXPECT_GE(drifting, 2);  // the capture really drifts
+  for (const std::string sensor : {"left_wrist", "right_wrist", "head"}) {
+    EXPECT_EQ(CompareDrift(estimate, truth, sensor).estimate_max_deg, 0.0) << sensor;
+  }
+  // The joints do not get better on this clip (MPJPE 38.0 → 39.4 mm: the wrists' uncorrected
+  // drift and the 15 Hz video dominate); on the harsh 20 s walk of docs/fusion.md the fusion gains
+  // 2.3 mm. Printed, not asserted.
+  std::printf("[measured] MPJPE without drift estimation %.1f mm, with %.1f mm\n",
+              Mpjpe(off.result_path, reference_path), Mpjpe(on.result_path, reference_path));
+
+  // "all" estimates every sensor; a name that is no sensor is one clear error.
+  config.fusion.fusion.heading_sensors = "all";
+  options.out = dir.File("all");
+  const RunReport all = RunPipeline(folder, config, options);
+  EXPECT_EQ(nlohmann::json::parse(ReadFileText(all.report_path))["fusion"]["persons"][0]["heading_sensors"].size(), 6u);
+  config.fusion.fusion.heading_sensors = "left_shin, left_knee";
+  options.out = dir.File("bad");
+  try {
+    RunPipeline(folder, config, options);
+    ADD_FAILURE() << "an unknown sensor name must fail";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("'left_knee' is no wearer's sensor"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace vipcap
