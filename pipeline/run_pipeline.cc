@@ -241,6 +241,8 @@ void BindConfig(Binder& b, RunConfig& c) {
       d.Field("offset_tolerance_m", o.offset_tolerance_m, "position change free of cost (m)");
       d.Field("offset_scale_m", o.offset_scale_m, "excess position change at which a term is 1 (m)");
       d.Field("offset_drift_mps", o.offset_drift_mps, "allowed drift of the wearer trajectory (m/s)");
+      d.Field("offset_window_s", o.offset_window_s,
+              "position consistency judged in windows of this length (s; 0 = whole tracklet)");
       d.Field("bridge_max_frames", o.bridge_max_frames,
               "gap filling: longest fragment given by position (0 = off)");
       d.Field("bridge_by_position", o.bridge_by_position,

@@ -97,7 +97,7 @@ bool AssociationOptions::Check() const {
          min_adaptive_max_cost >= 0.0 && min_align_keypoints >= 3 && align_iterations >= 0 &&
          align_robust_scale_px > 0.0 && tracklet_cost_quantile <= 1.0 &&
          translation_weight >= 0.0 && continuity_weight >= 0.0 && offset_tolerance_m >= 0.0 &&
-         offset_scale_m > 0.0 && offset_depth_ratio >= 1.0 && offset_drift_mps >= 0.0 &&
+         offset_scale_m > 0.0 && offset_depth_ratio >= 1.0 && offset_drift_mps >= 0.0 && offset_window_s >= 0.0 &&
          offset_end_frames >= 1 && frame_rate_hz > 0.0 && bridge_max_frames >= 0 &&
          bridge_max_gap_frames >= 0 && bridge_max_jump_cost >= 0.0 &&
          bridge_max_jump_cost <= 1.0 && bridge_max_px > 0.0 && continuity_max_px >= 0.0 &&
@@ -355,14 +355,36 @@ double OffsetConsistencyCost(const std::vector<Eigen::Vector3d>& offsets,
   VIPCAP_CHECK(view_axes.size() == offsets.size() && time_s.size() == offsets.size(),
                "offsets, view axes and times differ in length");
   if (n <= 1) return 0.0;
-  const Eigen::Vector3d centre = MedianPoint(offsets, 0, n);
-  const double mid_time = Quantile(time_s, 0.5);
-  std::vector<double> terms(n);
+  // Windows of about offset_window_s in time, each judged around its own median: over a long
+  // take the wearer's trajectory estimate drifts by more than any cone from one centre allows.
+  const auto [lo, hi] = std::minmax_element(time_s.begin(), time_s.end());
+  const double span = *hi - *lo;
+  const int windows = options.offset_window_s > 0.0
+                          ? std::max(1, static_cast<int>(std::lround(span / options.offset_window_s)))
+                          : 1;
+  std::vector<std::vector<int>> members(windows);
   for (int i = 0; i < n; ++i) {
-    const double r = OffsetDistance(offsets[i] - centre, view_axes[i], options);
-    const double allowed =
-        options.offset_tolerance_m + options.offset_drift_mps * std::abs(time_s[i] - mid_time);
-    terms[i] = Clamp01((r - allowed) / options.offset_scale_m);
+    const int w = span > 0.0 ? std::min(windows - 1, static_cast<int>((time_s[i] - *lo) / span * windows)) : 0;
+    members[w].push_back(i);
+  }
+  std::vector<double> terms;
+  terms.reserve(n);
+  for (const std::vector<int>& m : members) {
+    if (m.empty()) continue;
+    std::vector<Eigen::Vector3d> points;
+    std::vector<double> times;
+    for (const int i : m) {
+      points.push_back(offsets[i]);
+      times.push_back(time_s[i]);
+    }
+    const Eigen::Vector3d centre = MedianPoint(points, 0, static_cast<int>(points.size()));
+    const double mid_time = Quantile(times, 0.5);
+    for (const int i : m) {
+      const double r = OffsetDistance(offsets[i] - centre, view_axes[i], options);
+      const double allowed =
+          options.offset_tolerance_m + options.offset_drift_mps * std::abs(time_s[i] - mid_time);
+      terms.push_back(Clamp01((r - allowed) / options.offset_scale_m));
+    }
   }
   return Quantile(terms, options.tracklet_cost_quantile);
 }

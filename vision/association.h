@@ -156,8 +156,9 @@ struct AssociationOptions {
   // unknown origin, plus slow drift); for anyone else it moves with their relative motion.
   //   within a tracklet: cost += translation_weight × (quantile over its frames of
   //     clamp((r − offset_tolerance_m − drift) / offset_scale_m, 0, 1)), r = the distance of
-  //     o(f) from the tracklet's median offset (the part along the camera axis divided by
-  //     offset_depth_ratio), drift = offset_drift_mps × |time from the median frame|;
+  //     o(f) from the median offset of its window of the tracklet (offset_window_s; the part
+  //     along the camera axis divided by offset_depth_ratio), drift = offset_drift_mps × |time
+  //     from the window's median time|;
   //   between consecutive tracklets of one wearer: the same clamp of the jump from the end
   //     offset of one to the start offset of the next (drift over the gap), times
   //     continuity_weight × the smaller of the two gains, is subtracted from the objective
@@ -168,6 +169,12 @@ struct AssociationOptions {
   double offset_scale_m = 0.3;       // excess offset change at which a term reaches 1 (m)
   double offset_depth_ratio = 3.0;   // changes along the camera axis count 1/this (depth noise)
   double offset_drift_mps = 0.2;     // allowed drift of the wearer's trajectory estimate (m/s)
+  // The within-tracklet term is judged in windows of about this length (s; 0 = one window), each
+  // around its own median offset and median time: the wearer's trajectory estimate (foot
+  // contacts, IMU heading) drifts by more over a long take than a cone from one centre allows
+  // (measured: 0.3–0.5 m/s on harsh 8–20 s walks, whose only tracklet was rejected), while a
+  // bystander's offset moves at the relative speed within every window.
+  double offset_window_s = 3.0;
   int offset_end_frames = 5;         // fitted frames whose median is a tracklet's start/end offset
   double frame_rate_hz = 30.0;       // video frame rate (Hz): frame gaps → seconds for the drift
   // Gap filling (pass 3, docs/association.md, "Gap filling"): a wearer's short fragments, which
@@ -262,7 +269,9 @@ bool AlignWearerToDetection(const DetectionKeypoints& detection, const WearerFra
 // view_axis_i (unit, world) at times time_s_i (s): the options.tracklet_cost_quantile of
 // clamp((r_i − offset_tolerance_m − offset_drift_mps × |time_s_i − median time|) /
 // offset_scale_m, 0, 1), r_i = |o_i − median offset| with the component along view_axis_i
-// divided by offset_depth_ratio (the median offset is per coordinate). 0 for ≤ 1 offset.
+// divided by offset_depth_ratio (the median offset is per coordinate). Median offset and median
+// time are those of the offset's window: the time span is cut into max(1, round(span /
+// offset_window_s)) equal windows (one when offset_window_s = 0). 0 for ≤ 1 offset.
 double OffsetConsistencyCost(const std::vector<Eigen::Vector3d>& offsets,
                              const std::vector<Eigen::Vector3d>& view_axes,
                              const std::vector<double>& time_s,

@@ -520,6 +520,35 @@ TEST(AssociationTest, OffsetConsistencyCostByHand) {
   EXPECT_THROW(OffsetConsistencyCost(side, {z}, {0, 0, 0}, o), Error);
 }
 
+// A long tracklet is judged in windows (offset_window_s): the wearer's trajectory estimate
+// may drift by more over a long take than the cone from one centre allows.
+TEST(AssociationTest, OffsetConsistencyCostInWindows) {
+  AssociationOptions o;  // tolerance 0.1 m, scale 0.3 m, drift 0.2 m/s, median
+  o.offset_window_s = 4.0;
+  const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
+  // Sideways offsets drifting at 0.4 m/s, seen at 0, 1, 2 s and 10, 11, 12 s: span 12 s → 3
+  // windows [0, 4), [4, 8), [8, 12]; the first holds 0–2 s (median time 1 s, offset 0.4 m):
+  // r = 0.4, 0, 0.4 against 0.3, 0.1, 0.3 → terms 1/3, 0, 1/3; the last alike → median 1/3.
+  const std::vector<double> times = {0, 1, 2, 10, 11, 12};
+  std::vector<Eigen::Vector3d> drifting, bystander;
+  for (const double t : times) {
+    drifting.push_back({0.4 * t, 0, 0});
+    bystander.push_back({1.2 * t, 0, 0});  // moving relative to the wearer at 1.2 m/s
+  }
+  const std::vector<Eigen::Vector3d> axes(times.size(), z);
+  EXPECT_NEAR(OffsetConsistencyCost(drifting, axes, times, o), 1.0 / 3.0, 1e-12);
+  // One window (the earlier rule): median time 6 s, offset 2.4 m; every term clamps to 1.
+  AssociationOptions whole = o;
+  whole.offset_window_s = 0.0;
+  EXPECT_NEAR(OffsetConsistencyCost(drifting, axes, times, whole), 1.0, 1e-12);
+  // Someone moving relative to the wearer still costs 1 within the windows: r = 1.2, 0, 1.2
+  // against 0.3, 0.1, 0.3 → terms 1, 0, 1 per window → median 1.
+  EXPECT_NEAR(OffsetConsistencyCost(bystander, axes, times, o), 1.0, 1e-12);
+  AssociationOptions bad = o;
+  bad.offset_window_s = -1.0;
+  EXPECT_FALSE(bad.Check());
+}
+
 TEST(AssociationTest, OffsetJumpCostByHand) {
   AssociationOptions o;
   o.frame_rate_hz = 10.0;
