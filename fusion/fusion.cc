@@ -93,6 +93,11 @@ std::vector<bool> HeadingObservedSensors(const BodySetup& setup,
   std::vector<bool> observed(setup.num_sensors(), false);
   for (int s = 0; s < setup.num_sensors(); ++s) {
     const int bone = setup.sensors[s].bone;
+    // The root's heading is the whole body's: every detected point lies below it, but turning
+    // the root also turns all of them, and the hips' twist and the free translation let the
+    // solve trade it against the legs' (measured on the demo: the pelvis sensor's estimate went
+    // to 12° where the truth was 1.6°, costing 1.3 mm). Named explicitly, it is still estimated.
+    if (model.parent(bone) < 0) continue;
     int count = 0;
     for (size_t k = 0; k < point_joint.size(); ++k) {
       const int j = point_joint[k];

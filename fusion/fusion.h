@@ -106,8 +106,10 @@ struct FusionOptions {
   // heading_smoothness_interval_s (h) has std heading_smoothness_deg — per frame (Δ = 1/rate)
   // σ (Δ/h)^{3/2}, the same ∫δ''² energy as knots every h seconds — and a weak prior around 0,
   // heading_prior_deg per h seconds (per frame σ_p √(h/Δ)).
-  // Off by default (docs/fusion.md, "Status").
-  bool estimate_heading_drift = false;
+  // On by default since 2026-12-23 for the "observed" sensors (below): neutral on realistic
+  // takes (CMU bench 18.4 / 14.6 either way, demo 32.8 → 32.7 mm), better on harsh ones
+  // (0.2–0.4 mm on five harsh 8–20 s walks); docs/fusion.md, "Status".
+  bool estimate_heading_drift = true;
   double heading_smoothness_interval_s = 2.0;  // h (s), > 0
   double heading_smoothness_deg = 1.0;    // std of δ's second difference over h (deg)
   double heading_prior_deg = 30.0;        // std of δ around 0 (deg), per h: the gauge
@@ -121,10 +123,12 @@ struct FusionOptions {
   // Sensors whose drift is estimated (per-sensor drift only); the others keep δ = 0:
   //   "observed": those whose heading the video observes — at least two detected points (joint
   //     keypoints, surface keypoints) move when the sensor's bone turns about the vertical, each
-  //     detected in ≥ heading_min_detected_fraction of the wearer's frames with detections. With
-  //     BODY_25 and the default foot points: shins, thighs, upper arms, back and pelvis; not a
-  //     forearm's wrist sensor (only the wrist keypoint lies below it: a hanging forearm's
-  //     heading is its twist) nor the head (unless the face points are on). Estimating an
+  //     detected in ≥ heading_min_detected_fraction of the wearer's frames with detections; not
+  //     a sensor on the root (pelvis): its heading is the whole body's, which the solve trades
+  //     against the hips' twist (measured: 12° where the truth was 1.6°). With BODY_25 and the
+  //     default foot points: shins, thighs, upper arms and spine; not a forearm's wrist sensor
+  //     (only the wrist keypoint lies below it: a hanging forearm's heading is its twist), the
+  //     head (unless the face points are on) nor the back sensor on the pelvis. Estimating an
   //     unobserved heading lets its knots absorb the prior's pull instead of drift (measured:
   //     wrist knots at −42° where the truth was −7..3°);
   //   "all": every sensor;

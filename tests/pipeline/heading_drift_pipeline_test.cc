@@ -76,17 +76,19 @@ TEST(HeadingDriftPipeline, RecoversTheDriftOfObservedSensors) {
   config.fusion.fusion.estimate_uncertainty = false;
   RunOptions options;
   options.quiet = true;
+  config.fusion.fusion.estimate_heading_drift = false;
   options.out = dir.File("off");
   const RunReport off = RunPipeline(folder, config, options);
-  config.fusion.fusion.estimate_heading_drift = true;
+  config.fusion.fusion.estimate_heading_drift = true;  // the default
   options.out = dir.File("on");
   const RunReport on = RunPipeline(folder, config, options);
 
-  // The default "observed" rule: the shins (ankle, toes, heels below them) and the back; not the
-  // wrists (only the wrist keypoint below a forearm) nor the head (no face points by default).
+  // The default "observed" rule: the shins (ankle, toes, heels below them); not the back on the
+  // pelvis (the root: its heading is the body's), the wrists (only the wrist keypoint below a
+  // forearm) nor the head (no face points by default).
   const nlohmann::json report = nlohmann::json::parse(ReadFileText(on.report_path))["fusion"];
   EXPECT_EQ(report["solver"], "banded");  // the per-frame drift keeps the band
-  const std::vector<std::string> expected = {"left_shin", "right_shin", "back"};
+  const std::vector<std::string> expected = {"left_shin", "right_shin"};
   EXPECT_EQ(report["persons"][0]["heading_sensors"].get<std::vector<std::string>>(), expected);
 
   const Result estimate = ReadResult(on.result_path);
@@ -95,21 +97,22 @@ TEST(HeadingDriftPipeline, RecoversTheDriftOfObservedSensors) {
     const DriftError d = CompareDrift(estimate, truth, sensor);
     std::printf("[measured] %s: drift RMS %.1f deg, estimate error RMS %.1f deg\n", sensor.c_str(),
                 d.truth_deg, d.error_deg);
-    EXPECT_LT(d.error_deg, 3.0) << sensor;  // measured 1.9–2.8°
+    EXPECT_LT(d.error_deg, 3.0) << sensor;  // measured 0.6 and 2.0°
     if (d.truth_deg > 3.0) {
-      EXPECT_LT(d.error_deg, 0.5 * d.truth_deg) << sensor;  // truth 5.9° and 10.6°
+      EXPECT_LT(d.error_deg, 0.5 * d.truth_deg) << sensor;  // right shin: truth 5.9°
       ++drifting;
     }
   }
-  EXPECT_GE(drifting, 2);  // the capture really drifts
-  for (const std::string sensor : {"left_wrist", "right_wrist", "head"}) {
+  EXPECT_GE(drifting, 1);  // the capture really drifts
+  for (const std::string sensor : {"left_wrist", "right_wrist", "head", "back"}) {
     EXPECT_EQ(CompareDrift(estimate, truth, sensor).estimate_max_deg, 0.0) << sensor;
   }
-  // The joints do not get better on this clip (MPJPE 38.0 → 39.4 mm: the wrists' uncorrected
-  // drift and the 15 Hz video dominate); on the harsh 20 s walk of docs/fusion.md the fusion gains
-  // 2.3 mm. Printed, not asserted.
-  std::printf("[measured] MPJPE without drift estimation %.1f mm, with %.1f mm\n",
-              Mpjpe(off.result_path, reference_path), Mpjpe(on.result_path, reference_path));
+  // The joints get better (MPJPE 33.4 → 32.8 mm; with the back sensor on the pelvis estimated
+  // too, as the rule did before 2026-12-23, they got worse: 38.0 → 39.4 mm before the prior refit).
+  const double mpjpe_off = Mpjpe(off.result_path, reference_path);
+  const double mpjpe_on = Mpjpe(on.result_path, reference_path);
+  std::printf("[measured] MPJPE without drift estimation %.1f mm, with %.1f mm\n", mpjpe_off, mpjpe_on);
+  EXPECT_LT(mpjpe_on, mpjpe_off);
 
   // "all" estimates every sensor; a name that is no sensor is one clear error.
   config.fusion.fusion.heading_sensors = "all";

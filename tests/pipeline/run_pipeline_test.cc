@@ -303,6 +303,10 @@ TEST_F(RunPipelineTest, BandedSolverMatchesCeres) {
   RunConfig config;
   config.camera = RunCameraSource::kReference;
   config.fusion.fusion.estimate_uncertainty = false;
+  // First the links without heading drift (default on; tested on its own below): with the rigid
+  // link's 7-block free and the drift too, the two solvers' equal final costs (to 1e-6) sit 2.3 mm
+  // apart in the joints, the flat valley below.
+  config.fusion.fusion.estimate_heading_drift = false;
   RunOptions options;
   options.out = tmp.File("work");
   options.quiet = true;
