@@ -311,7 +311,7 @@ bool CentresDegenerate(const RowMatrixX3d& points) {
   if (points.rows() < 3) return true;
   const Eigen::Vector3d sv = SingularValuesOfCentred(points);
   const double tol = 1e-9 * std::sqrt(static_cast<double>(points.rows())) + 1e-9 * sv(0);
-  return sv(1) <= tol;
+  return sv(1) <= tol || sv(1) < kNearlyCollinearRatio * sv(0);
 }
 
 }  // namespace

@@ -196,10 +196,14 @@ struct CameraTrajectoryMetrics {
 
 // Umeyama Sim(3) (scale optional) of predicted camera centres onto reference centres over the
 // used frames, then ATE (m) and rotation error (deg) with the alignment rotation applied to the
-// predicted orientations. When the centred predicted centres have rank < 2 (static or straight-
-// line camera; Umeyama's rotation is then undetermined about that line) the rotation is the
-// chordal mean of R_ref R_pred^T instead, the scale the least-squares one given it (1 for a
-// static camera) and degenerate_centres is set.
+// predicted orientations. When the centred predicted or reference centres are (nearly)
+// collinear — rank < 2 (static or straight-line camera; Umeyama's rotation is then undetermined
+// about that line), or a second singular value below kNearlyCollinearRatio × the first (the
+// rotation about the line is then set by the centres' noise: on the demo's arm_raise take,
+// spread 0.73 / 0.05 m, Umeyama gave 1.7° for cameras 0.06° off) — the rotation is the chordal
+// mean of R_ref R_pred^T instead, the scale the least-squares one given it (1 for a static
+// camera) and degenerate_centres is set.
+inline constexpr double kNearlyCollinearRatio = 0.1;
 CameraTrajectoryMetrics CameraTrajectoryError(const CameraTrajectory& prediction,
                                               const CameraTrajectory& reference,
                                               bool estimate_scale = true);

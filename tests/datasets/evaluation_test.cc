@@ -520,6 +520,31 @@ TEST(CameraTrajectoryError, DegenerateCentresUseTheOrientations) {
   }
 }
 
+// A nearly straight path (1.2 m long, ±3 cm sideways) with 4 mm of centre noise and exact
+// orientations: Umeyama would turn the prediction about the path by the noise's whim; the
+// orientations give the rotation instead, so the rotation error stays 0.
+TEST(CameraTrajectoryError, NearlyCollinearCentresUseTheOrientations) {
+  const Eigen::Matrix3d q = Rot(40.0, Eigen::Vector3d(0, 0, 1));
+  CameraTrajectory ref, pred;
+  for (int i = 0; i < 40; ++i) {
+    Eigen::Isometry3d r = Eigen::Isometry3d::Identity();
+    r.linear() = Rot(2.0 * i, Eigen::Vector3d(0, 1, 0.2));
+    r.translation() = Eigen::Vector3d(0.03 * i, 0.03 * std::sin(0.3 * i), 1.5);
+    ref.world_from_camera.push_back(r);
+    Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
+    p.linear() = q.transpose() * r.linear();
+    const Eigen::Vector3d noise(0.0, 0.004 * std::cos(1.7 * i), 0.004 * std::sin(2.3 * i));
+    p.translation() = q.transpose() * (r.translation() + noise);
+    pred.world_from_camera.push_back(p);
+  }
+  const CameraTrajectoryMetrics m = CameraTrajectoryError(pred, ref, false);
+  ASSERT_TRUE(m.ok);
+  EXPECT_TRUE(m.degenerate_centres);
+  EXPECT_NEAR(m.rotation_error_mean_deg, 0.0, 1e-6);
+  EXPECT_LT((m.reference_from_prediction.rotation - q).norm(), 1e-9);
+  EXPECT_LT(m.ate_rmse_m, 0.006);  // the noise (≈ 4 mm RMS)
+}
+
 TEST(CameraTrajectoryError, MaskedAndNonFinitePosesAreCounted) {
   CameraTrajectory ref, pred;
   ref.world_from_camera = ReferenceCameras();
