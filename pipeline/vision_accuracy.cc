@@ -18,6 +18,7 @@
 #include "core/progress.h"
 #include "core/similarity.h"
 #include "datasets/capture.h"
+#include "datasets/evaluation.h"
 #include "datasets/openpose.h"
 #include "pipeline/camera_stage.h"
 #include "pipeline/inertial_stage.h"
@@ -127,16 +128,17 @@ TrajectoryErrorMetrics TrajectoryError(const std::vector<Eigen::Matrix4d>& estim
   Similarity3 ref_from_est;
   if (alignment == TrajectoryAlignment::kSim3) {
     if (n < 3) return NaNMetrics(n, StrCat("Sim(3) needs >= 3 frames, ", n, " valid"));
-    Eigen::Matrix3Xd src(3, n), dst(3, n);
-    for (int i = 0; i < n; ++i) {
-      src.col(i) = CameraCentre(estimate[frames[i]]);
-      dst.col(i) = CameraCentre(reference[frames[i]]);
+    // The evaluation's alignment (datasets/evaluation.h): Umeyama, or the orientations' rotation
+    // when the centres are (nearly) collinear.
+    std::vector<Eigen::Matrix4d> est, ref;
+    for (const int f : frames) {
+      est.push_back(estimate[f]);
+      ref.push_back(reference[f]);
     }
-    try {
-      ref_from_est = UmeyamaAlignment(src, dst, ScaleMode::kEstimate);
-    } catch (const Error& e) {
-      return NaNMetrics(n, StrCat("Sim(3) fit failed: ", e.what()));
-    }
+    const CameraTrajectoryMetrics fit = CameraTrajectoryError(
+        CameraTrajectoryFromCamFromWorld(est), CameraTrajectoryFromCamFromWorld(ref), true);
+    if (!fit.ok) return NaNMetrics(n, "Sim(3) fit failed");
+    ref_from_est = fit.reference_from_prediction;
   }
   TrajectoryErrorMetrics m;
   m.frames = n;

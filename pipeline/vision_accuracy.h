@@ -34,7 +34,8 @@ namespace vipcap {
 
 enum class TrajectoryAlignment {
   kNone,  // compared as is (same world frame)
-  kSim3,  // estimated centres mapped by the Umeyama Sim(3) fit onto the reference centres
+  kSim3,  // the evaluation's Sim(3) (CameraTrajectoryError, datasets/evaluation.h): Umeyama of
+          // the centres, or the orientations' rotation when they are (nearly) collinear
 };
 
 struct TrajectoryErrorMetrics {
@@ -49,7 +50,7 @@ struct TrajectoryErrorMetrics {
 
 // Errors of cam_from_world `estimate` (frames where valid[f]; valid empty = all) against
 // `reference` (same length or longer). NaN metrics with a note when no frame (kNone) or fewer
-// than 3 frames / collinear centres (kSim3) are available.
+// than 3 frames (kSim3) are available.
 TrajectoryErrorMetrics TrajectoryError(const std::vector<Eigen::Matrix4d>& estimate,
                                        const std::vector<bool>& valid,
                                        const std::vector<Eigen::Matrix4d>& reference,
