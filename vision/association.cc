@@ -97,7 +97,8 @@ bool AssociationOptions::Check() const {
          min_adaptive_max_cost >= 0.0 && min_align_keypoints >= 3 && align_iterations >= 0 &&
          align_robust_scale_px > 0.0 && tracklet_cost_quantile <= 1.0 &&
          translation_weight >= 0.0 && continuity_weight >= 0.0 && offset_tolerance_m >= 0.0 &&
-         offset_scale_m > 0.0 && offset_depth_ratio >= 1.0 && offset_drift_mps >= 0.0 && offset_window_s >= 0.0 &&
+         offset_scale_m > 0.0 && offset_depth_ratio >= 1.0 && offset_drift_mps >= 0.0 &&
+         offset_window_s >= 0.0 &&
          offset_end_frames >= 1 && frame_rate_hz > 0.0 && bridge_max_frames >= 0 &&
          bridge_max_gap_frames >= 0 && bridge_max_jump_cost >= 0.0 &&
          bridge_max_jump_cost <= 1.0 && bridge_max_px > 0.0 && continuity_max_px >= 0.0 &&
@@ -359,12 +360,15 @@ double OffsetConsistencyCost(const std::vector<Eigen::Vector3d>& offsets,
   // take the wearer's trajectory estimate drifts by more than any cone from one centre allows.
   const auto [lo, hi] = std::minmax_element(time_s.begin(), time_s.end());
   const double span = *hi - *lo;
-  const int windows = options.offset_window_s > 0.0
-                          ? std::max(1, static_cast<int>(std::lround(span / options.offset_window_s)))
-                          : 1;
+  const int windows =
+      options.offset_window_s > 0.0
+          ? std::max(1, static_cast<int>(std::lround(span / options.offset_window_s)))
+          : 1;
   std::vector<std::vector<int>> members(windows);
   for (int i = 0; i < n; ++i) {
-    const int w = span > 0.0 ? std::min(windows - 1, static_cast<int>((time_s[i] - *lo) / span * windows)) : 0;
+    const int w =
+        span > 0.0 ? std::min(windows - 1, static_cast<int>((time_s[i] - *lo) / span * windows))
+                   : 0;
     members[w].push_back(i);
   }
   std::vector<double> terms;
