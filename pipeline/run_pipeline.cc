@@ -257,6 +257,19 @@ void BindConfig(Binder& b, RunConfig& c) {
       d.Field("continuity_min_keypoints", o.continuity_min_keypoints, "2D continuity: keypoints compared");
     });
   });
+  b.Section("time_offset", [&](Binder& s) {
+    TimeOffsetOptions& o = c.time_offset;
+    s.Field("search_min_s", o.search_min_s, "smallest candidate offset (s)");
+    s.Field("search_max_s", o.search_max_s, "largest candidate offset (s)");
+    s.Field("step_s", o.step_s, "grid step (s; 0 = the IMU's sample interval)");
+    s.Field("rate_span_s", o.rate_span_s, "angular speed over this span (s)");
+    s.Field("min_confidence", o.min_confidence, "keypoints usable above this confidence");
+    s.Field("min_segment_px", o.min_segment_px, "shorter 2D limb segments give no direction (px)");
+    s.Field("min_peak_correlation", o.min_peak_correlation, "lower peaks fail");
+    s.Field("peak_exclusion_s", o.peak_exclusion_s, "second peak searched farther than this (s)");
+    s.Field("max_second_peak_ratio", o.max_second_peak_ratio,
+            "higher second peaks fail as ambiguous (periodic motion)");
+  });
   b.Section("fusion", [&](Binder& s) {
     FusionOptions& o = c.fusion.fusion;
     s.Enum("link", c.fusion.link, "camera trajectory to IMU world", CameraLinkChoiceName,
@@ -430,6 +443,7 @@ bool RunConfig::Check(std::string* problem) const {
   }
   if (!inertial.Check(&sub)) return fail("inertial." + sub);
   if (!associate.Check(&sub)) return fail("associate." + sub);
+  if (!time_offset.Check(&sub)) return fail("time_offset." + sub);
   if (!fusion.Check(&sub)) return fail("fusion." + sub);
   return true;
 }
@@ -600,10 +614,11 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
   // ---- Time offset (capture.json: "video_time_offset_s": "estimate").
   if (capture.estimate_video_time_offset) {
     const auto t = std::chrono::steady_clock::now();
-    const TimeOffsetResult offset = EstimateCaptureTimeOffset(capture, TimeOffsetOptions(), options.quiet);
+    const TimeOffsetResult offset = EstimateCaptureTimeOffset(capture, config.time_offset, options.quiet);
     if (!offset.combined.ok) {
       throw InputError(capture.ManifestPath(), "video_time_offset_s: \"estimate\" failed (",
-                       offset.combined.reason, "); give the offset in seconds");
+                       offset.combined.reason, "); give the offset in seconds, or narrow the "
+                       "search (run configuration: time_offset.search_min_s, search_max_s)");
     }
     capture.video_time_offset_s = offset.combined.offset_s;
     capture.estimate_video_time_offset = false;

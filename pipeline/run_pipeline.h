@@ -21,6 +21,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "fusion/time_offset.h"
 #include "pipeline/associate_stage.h"
 #include "pipeline/camera_stage.h"
 #include "pipeline/fusion_stage.h"
@@ -46,6 +47,7 @@ struct RunConfig {
   CameraStageOptions camera_stage;    // detector, board pose, COLMAP
   InertialStageOptions inertial;      // calibration, SIP
   AssociateStageOptions associate;    // tracklets, association
+  TimeOffsetOptions time_offset;      // capture.json "video_time_offset_s": "estimate"
   FusionStageOptions fusion;          // the joint stage
   bool Check(std::string* problem = nullptr) const;
 };

@@ -404,6 +404,52 @@ TEST(RunTimeOffsetTest, EstimatesTheOffsetWhenAsked) {
   EXPECT_NEAR(r.combined.offset_s, 0.37, 1.0 / o.video_rate_hz);
 }
 
+// A periodic motion (the built-in walk) leaves the offset known only modulo its period: the
+// default search (±2 s) fails as ambiguous, naming the way out; the run configuration's
+// time_offset section narrows it, and the offset comes back to within one video frame.
+TEST(RunTimeOffsetTest, PeriodicWalkNeedsANarrowerSearch) {
+  TempDir tmp;
+  SynthOptions o = SmallTwoPersonCapture(1);
+  o.motion = "builtin:walk";
+  o.seconds = 5.0;
+  o.bystanders = 1;
+  o.video_time_offset_s = 0.3;
+  const std::string folder = tmp.File("capture");
+  WriteSynthCapture(SynthesizeCapture(o), folder);
+  const TimeOffsetResult wide = EstimateCaptureTimeOffset(ReadCapture(folder));
+  EXPECT_FALSE(wide.combined.ok);
+  EXPECT_NE(wide.combined.reason.find("ambiguous"), std::string::npos) << wide.combined.reason;
+
+  const RunConfig config = RunConfigFromJson(
+      nlohmann::json::parse(R"({"time_offset": {"search_min_s": 0.0, "search_max_s": 0.6}})"),
+      "run.json");
+  EXPECT_EQ(config.time_offset.search_min_s, 0.0);
+  EXPECT_EQ(config.time_offset.search_max_s, 0.6);
+  const TimeOffsetResult narrow = EstimateCaptureTimeOffset(ReadCapture(folder), config.time_offset);
+  ASSERT_TRUE(narrow.combined.ok) << narrow.combined.reason;
+  EXPECT_NEAR(narrow.combined.offset_s, 0.3, 1.0 / o.video_rate_hz);
+
+  // Through `vipcap run`, the failure names both ways out.
+  Capture capture = ReadCapture(folder);
+  capture.estimate_video_time_offset = true;
+  capture.video_time_offset_s = 0.0;
+  WriteCaptureManifest(capture);
+  RunConfig defaults;
+  defaults.camera = RunCameraSource::kReference;
+  RunOptions options;
+  options.out = tmp.File("work");
+  options.quiet = true;
+  const std::string message = testing::InputErrorOf([&] { RunPipeline(folder, defaults, options); });
+  testing::ExpectContains(message, {"capture.json", "video_time_offset_s", "ambiguous",
+                                    "give the offset", "time_offset.search_min_s"});
+  RunConfig bad;
+  bad.time_offset.search_min_s = 1.0;
+  bad.time_offset.search_max_s = 0.0;
+  std::string problem;
+  EXPECT_FALSE(bad.Check(&problem));
+  EXPECT_EQ(problem.rfind("time_offset.", 0), 0u) << problem;
+}
+
 TEST(RunTimeOffsetTest, NoUsableMotionIsAClearError) {
   // Without any detection the estimate cannot be made: one error naming capture.json and the key.
   TempDir tmp;
