@@ -654,6 +654,9 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
     fp.Add(config_json["calibration"].dump());
     if (config.inertial.prior != "default") fp.AddFile(config.inertial.prior);  // its content
     AddCaptureBasics(capture, &fp);
+    // The video frames' IMU times: an estimated offset depends on time_offset's options, and
+    // every later stage's fingerprint contains this one.
+    fp.Add(nlohmann::json(capture.video_time_offset_s).dump());
     fp.AddFile(capture.Resolve(capture.persons[p].imu));
     if (use_reference) fp.AddFile(capture.Resolve(capture.reference));
     const std::string sip_fp = fp.Hex();

@@ -442,6 +442,23 @@ TEST(RunTimeOffsetTest, PeriodicWalkNeedsANarrowerSearch) {
   const std::string message = testing::InputErrorOf([&] { RunPipeline(folder, defaults, options); });
   testing::ExpectContains(message, {"capture.json", "video_time_offset_s", "ambiguous",
                                     "give the offset", "time_offset.search_min_s"});
+  // With the narrow search it runs; another search that moves the estimate recomputes the
+  // stages after it (their fingerprints hold the offset), the same one reuses them.
+  RunConfig narrow_config = defaults;
+  narrow_config.time_offset = config.time_offset;
+  narrow_config.fusion.fusion.estimate_uncertainty = false;
+  const auto sip_reused = [](const RunReport& r) {
+    for (const RunStageReport& s : r.stages) {
+      if (s.name.rfind("sip:", 0) == 0) return s.reused;
+    }
+    ADD_FAILURE() << "no sip stage";
+    return false;
+  };
+  const RunReport first = RunPipeline(folder, narrow_config, options);
+  EXPECT_FALSE(sip_reused(first));
+  EXPECT_TRUE(sip_reused(RunPipeline(folder, narrow_config, options)));
+  narrow_config.time_offset.step_s = 0.05;  // a coarser grid: another sub-step peak
+  EXPECT_FALSE(sip_reused(RunPipeline(folder, narrow_config, options)));
   RunConfig bad;
   bad.time_offset.search_min_s = 1.0;
   bad.time_offset.search_max_s = 0.0;
