@@ -482,6 +482,24 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
     }
     HeadingDrift* drift =
         options.estimate_heading_drift && options.use_imu ? &out.heading[p] : nullptr;
+    if (drift && !options.heading_per_person) {
+      // The sensors not estimated lose their knots (δ = 0): no heading blocks, no terms.
+      const std::vector<bool> observed =
+          heading_observed ? HeadingObservedSensors(*person.setup, records, p,
+                                                    options.heading_min_detected_fraction)
+                           : std::vector<bool>();
+      for (int s = 0; s < drift->num_sensors(); ++s) {
+        const std::string& name = person.setup->sensors[s].name;
+        const bool estimated =
+            heading_all || (heading_observed && observed[s]) ||
+            std::find(heading_sensors.begin(), heading_sensors.end(), name) != heading_sensors.end();
+        if (estimated) {
+          heading_estimated[p].push_back(name);
+        } else {
+          drift->knots[s].clear();
+        }
+      }
+    }
     if (options.use_imu) {
       AddOrientationTerms(*caches[p], person.measurements, options.orientation_sigma_deg * kDeg,
                           state, &problem, drift);
@@ -503,25 +521,6 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
       AddHeadingDriftTerms(options.heading_smoothness_deg * kDeg * std::pow(frames_per_interval, -1.5),
                            options.heading_prior_deg * kDeg * std::sqrt(frames_per_interval), drift,
                            &problem);
-      if (!options.heading_per_person) {
-        const std::vector<bool> observed =
-            heading_observed ? HeadingObservedSensors(*person.setup, records, p,
-                                                      options.heading_min_detected_fraction)
-                             : std::vector<bool>();
-        for (int s = 0; s < drift->num_sensors(); ++s) {
-          const std::string& name = person.setup->sensors[s].name;
-          const bool estimated =
-              heading_all || (heading_observed && observed[s]) ||
-              std::find(heading_sensors.begin(), heading_sensors.end(), name) != heading_sensors.end();
-          if (estimated) {
-            heading_estimated[p].push_back(name);
-            continue;
-          }
-          for (double& knot : drift->knots[s]) {
-            if (problem.HasParameterBlock(&knot)) problem.SetParameterBlockConstant(&knot);
-          }
-        }
-      }
       if (options.heading_anchor_first_knot) {
         for (auto& knots : drift->knots) {
           if (!knots.empty() && problem.HasParameterBlock(&knots[0])) {
@@ -661,7 +660,9 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
       layout.chains[p][t].push_back(state->trans_at(t));
       if (options.estimate_heading_drift) {
         for (auto& knots : out.heading[p].knots) {
-          if (problem.HasParameterBlock(&knots[t])) layout.chains[p][t].push_back(&knots[t]);
+          if (!knots.empty() && problem.HasParameterBlock(&knots[t])) {
+            layout.chains[p][t].push_back(&knots[t]);
+          }
         }
       }
     }

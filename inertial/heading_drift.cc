@@ -30,6 +30,7 @@ int HeadingDrift::Row(int sensor) const {
 double HeadingDrift::At(int sensor, int frame) const {
   VIPCAP_CHECK(frame >= 0 && frame < num_frames, "frame ", frame, " of ", num_frames);
   const std::vector<double>& k = knots[Row(sensor)];
+  if (k.empty()) return 0.0;
   const int i = frame / knot_spacing_frames;
   const int rem = frame % knot_spacing_frames;
   if (rem == 0) return k[i];
@@ -46,10 +47,10 @@ bool HeadingDrift::Check(std::string* problem) const {
   if (num_frames < 0) return fail(StrCat("num_frames ", num_frames, " < 0"));
   const size_t K = static_cast<size_t>(num_knots());
   for (size_t s = 0; s < knots.size(); ++s) {
-    if (knots[s].size() != K) {
+    if (knots[s].size() != K && !knots[s].empty()) {
       return fail(StrCat("sensor ", s, ": ", knots[s].size(), " knots, ", K, " expected"));
     }
-    for (size_t k = 0; k < K; ++k) {
+    for (size_t k = 0; k < knots[s].size(); ++k) {
       if (!std::isfinite(knots[s][k])) return fail(StrCat("sensor ", s, " knot ", k, " not finite"));
     }
   }
@@ -60,6 +61,7 @@ HeadingRef MakeHeadingRef(HeadingDrift* drift, int sensor, int frame) {
   VIPCAP_CHECK(drift != nullptr, "MakeHeadingRef: null drift");
   VIPCAP_CHECK(frame >= 0 && frame < drift->num_frames, "frame ", frame, " of ", drift->num_frames);
   std::vector<double>& k = drift->knots[drift->Row(sensor)];
+  VIPCAP_CHECK(!k.empty(), "MakeHeadingRef: sensor ", sensor, "'s drift is not estimated");
   VIPCAP_CHECK(static_cast<int>(k.size()) == drift->num_knots(), "sensor ", sensor, " has ",
                k.size(), " knots, ", drift->num_knots(), " expected");
   const int i = frame / drift->knot_spacing_frames;

@@ -48,7 +48,9 @@ struct HeadingDrift {
   int num_frames = 0;            // state frames covered
   int knot_spacing_frames = 60;  // frames between knots (≥ 1)
   std::vector<std::vector<double>> knots;  // [sensor][k] (rad), num_knots() per sensor; one
-                                           // row: the same drift for every sensor
+                                           // row: the same drift for every sensor; an empty
+                                           // row: that sensor's drift is not estimated (δ = 0,
+                                           // no knots, no terms, no heading blocks)
 
   // All knots 0 (no correction): num_sensors × NumKnots(num_frames, spacing).
   static HeadingDrift Zero(int num_sensors, int num_frames, int knot_spacing_frames);
@@ -59,9 +61,11 @@ struct HeadingDrift {
   // The row of `knots` sensor s uses: s, or 0 for every sensor when knots has one row (one
   // drift per person). Error for a sensor out of range.
   int Row(int sensor) const;
-  // δ_s(t) (rad). frame in [0, num_frames).
+  // Whether sensor s has knots (its row is not empty).
+  bool Estimated(int sensor) const { return !knots[Row(sensor)].empty(); }
+  // δ_s(t) (rad); 0 for a sensor that is not estimated. frame in [0, num_frames).
   double At(int sensor, int frame) const;
-  // Sizes consistent (every sensor has num_knots() knots, spacing ≥ 1, knots finite).
+  // Sizes consistent (every sensor has num_knots() knots or none, spacing ≥ 1, knots finite).
   bool Check(std::string* problem = nullptr) const;
 };
 
@@ -72,6 +76,7 @@ struct HeadingRef {
   double* knot1 = nullptr;
   double weight1 = 0.0;
 };
+// Sensor must be Estimated().
 HeadingRef MakeHeadingRef(HeadingDrift* drift, int sensor, int frame);
 
 // r = (δ_{k−1} − 2 δ_k + δ_{k+1}) / σ. Parameters: three consecutive knots (1 each).

@@ -197,15 +197,16 @@ int AddOrientationTerms(const KinematicsCache& cache, const SipMeasurements& m,
   CheckHeadingCovers(heading, setup.num_sensors(), m.num_frames);
   int added = 0;
   for (int s = 0; s < setup.num_sensors(); ++s) {
+    const bool with_heading = heading != nullptr && heading->Estimated(s);
     // With heading the knots are observed even when the bone's chain has no active joint.
-    if (setup.bone_joints[s].empty() && heading == nullptr) continue;
+    if (setup.bone_joints[s].empty() && !with_heading) continue;
     for (int t = 0; t < m.num_frames; ++t) {
       if (!m.valid[s][t]) continue;
       HeadingRef ref;
-      if (heading != nullptr) ref = MakeHeadingRef(heading, s, t);
+      if (with_heading) ref = MakeHeadingRef(heading, s, t);
       auto* cost = new OrientationCost(&cache, t, s, m.global_from_sensor[s][t],
                                        m.bone_from_sensor[s], sigma_rad,
-                                       heading != nullptr ? &ref : nullptr);
+                                       with_heading ? &ref : nullptr);
       std::vector<double*> blocks;
       for (const KinematicsCache::BlockRef& r : cost->blocks()) {
         blocks.push_back(state->joint_at(r.frame, r.joint));
@@ -225,14 +226,15 @@ int AddAccelerationTerms(const KinematicsCache& cache, const SipMeasurements& m,
   CheckHeadingCovers(heading, setup.num_sensors(), m.num_frames);
   int added = 0;
   for (int s = 0; s < setup.num_sensors(); ++s) {
-    if (setup.vertex_joints[s].empty() && !with_translation && heading == nullptr) continue;
+    const bool with_heading = heading != nullptr && heading->Estimated(s);
+    if (setup.vertex_joints[s].empty() && !with_translation && !with_heading) continue;
     for (int t = 1; t + 1 < m.num_frames; ++t) {
       if (!m.valid[s][t]) continue;
       HeadingRef ref;
-      if (heading != nullptr) ref = MakeHeadingRef(heading, s, t);
+      if (with_heading) ref = MakeHeadingRef(heading, s, t);
       auto* cost = new AccelerationCost(&cache, t, s, m.acc_in_global[s][t], m.rate_hz,
                                         sigma_mps2, with_translation,
-                                        heading != nullptr ? &ref : nullptr);
+                                        with_heading ? &ref : nullptr);
       std::vector<double*> blocks;
       for (const KinematicsCache::BlockRef& r : cost->blocks()) {
         blocks.push_back(r.joint < 0 ? state->trans_at(r.frame) : state->joint_at(r.frame, r.joint));

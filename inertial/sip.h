@@ -118,8 +118,8 @@ void InitializeFromOrientations(const BodySetup& setup, const SipMeasurements& m
 // been created with cache as its evaluation callback. Return the number of residual blocks.
 // heading (VIP, inertial/heading_drift.h): null = SIP's terms; else every term's measurement
 // is corrected by the sensor's δ(t) and its knots (size-1 blocks inside *heading, which must
-// outlive the problem) are parameters of the term; heading must cover m.num_frames frames and
-// every sensor.
+// outlive the problem) are parameters of the term (a sensor whose row is empty gets SIP's
+// term); heading must cover m.num_frames frames and every sensor.
 int AddOrientationTerms(const KinematicsCache& cache, const SipMeasurements& m,
                         double sigma_rad, BodySequence* state, ceres::Problem* problem,
                         HeadingDrift* heading = nullptr);

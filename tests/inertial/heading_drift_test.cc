@@ -10,6 +10,7 @@
 #include <memory>
 #include <random>
 
+#include "core/error.h"
 #include "inertial/heading_drift.h"
 #include "inertial/sip.h"
 #include "inertial/sip_terms.h"
@@ -66,6 +67,20 @@ TEST(HeadingDrift, KnotLayoutAndInterpolation) {
   EXPECT_DOUBLE_EQ(between.weight1, 0.4);
   d.knots[0].pop_back();
   EXPECT_FALSE(d.Check());
+}
+
+// An empty row: that sensor's drift is not estimated (the fusion's heading_sensors): δ = 0,
+// no knots to reference, and the sizes still check.
+TEST(HeadingDrift, EmptyRowIsNotEstimated) {
+  HeadingDrift d = HeadingDrift::Zero(2, 25, 10);
+  d.knots[0].clear();
+  d.knots[1] = {0.1, 0.3, -0.2, 0.6};
+  EXPECT_TRUE(d.Check());
+  EXPECT_FALSE(d.Estimated(0));
+  EXPECT_TRUE(d.Estimated(1));
+  EXPECT_EQ(d.At(0, 12), 0.0);
+  EXPECT_NEAR(d.At(1, 5), 0.2, 1e-15);
+  EXPECT_THROW(MakeHeadingRef(&d, 0, 3), Error);
 }
 
 TEST(HeadingDrift, OneRowIsSharedByEverySensor) {
