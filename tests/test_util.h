@@ -55,6 +55,17 @@ std::string InputErrorOf(F&& f) {
   return "<no InputError thrown>";
 }
 
+// The message of the Error (InputError included) that f() throws, or "<no Error thrown>".
+template <typename F>
+std::string ErrorOf(F&& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "<no Error thrown>";
+}
+
 // Expects every part to occur in the message (an error must name file, key, line, ...).
 inline void ExpectContains(const std::string& message, const std::vector<std::string>& parts) {
   for (const std::string& part : parts) {

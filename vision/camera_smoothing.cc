@@ -14,8 +14,8 @@ namespace {
 
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
-// |ω| / σ_r for a valid frame's rotation perturbation (parameter: ω, 3).
-struct RotationPriorTerm {
+// x / σ for a valid frame's perturbation x (3): the rotation ω (σ_r) or the centre offset u (σ_c).
+struct PerturbationPriorTerm {
   double inv_sigma;
   template <typename T>
   bool operator()(const T* omega, T* residual) const {
@@ -23,9 +23,6 @@ struct RotationPriorTerm {
     return true;
   }
 };
-
-// (u − 0) / σ_c for a valid frame's centre offset (parameter: u, 3).
-using CentrePriorTerm = RotationPriorTerm;
 
 // (c_{f−1} − 2 c_f + c_{f+1}) rate² / σ_a, c = ĉ + u (parameters: u_{f−1}, u_f, u_{f+1}).
 struct CentreAccelerationTerm {
@@ -56,13 +53,6 @@ struct AngularAccelerationTerm {
   }
 };
 
-Eigen::Matrix4d CamFromWorld(const Eigen::Matrix3d& world_from_camera, const Eigen::Vector3d& centre) {
-  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
-  m.topLeftCorner<3, 3>() = world_from_camera.transpose();
-  m.topRightCorner<3, 1>() = -world_from_camera.transpose() * centre;
-  return m;
-}
-
 }  // namespace
 
 std::vector<Eigen::Matrix4d> FillInvalidCameraPoses(const std::vector<Eigen::Matrix4d>& cam_from_world,
@@ -87,7 +77,7 @@ std::vector<Eigen::Matrix4d> FillInvalidCameraPoses(const std::vector<Eigen::Mat
     const Eigen::Quaterniond qa(Eigen::Matrix3d(cam_from_world[a].topLeftCorner<3, 3>()));
     const Eigen::Quaterniond qb(Eigen::Matrix3d(cam_from_world[b].topLeftCorner<3, 3>()));
     const Eigen::Matrix3d r = qa.slerp(w, qb).normalized().toRotationMatrix();  // cam_from_world
-    out[f] = CamFromWorld(r.transpose(),
+    out[f] = CamFromWorldPose(r.transpose(),
                           (1.0 - w) * CameraCentre(cam_from_world[a]) + w * CameraCentre(cam_from_world[b]));
   }
   return out;
@@ -144,11 +134,11 @@ std::vector<Eigen::Matrix4d> SmoothCameraTrajectory(const std::vector<Eigen::Mat
   const double rate2 = rate_hz * rate_hz;
   for (int f = 0; f < n; ++f) {
     if (!valid[f]) continue;
-    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<RotationPriorTerm, 3, 3>(
-                                 new RotationPriorTerm{1.0 / (options.rotation_sigma_deg * kDeg)}),
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PerturbationPriorTerm, 3, 3>(
+                                 new PerturbationPriorTerm{1.0 / (options.rotation_sigma_deg * kDeg)}),
                              nullptr, omega[f].data());
-    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<CentrePriorTerm, 3, 3>(
-                                 new CentrePriorTerm{1.0 / options.position_sigma_m}),
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PerturbationPriorTerm, 3, 3>(
+                                 new PerturbationPriorTerm{1.0 / options.position_sigma_m}),
                              nullptr, offset[f].data());
   }
   for (int f = 1; f + 1 < n; ++f) {
@@ -177,7 +167,7 @@ std::vector<Eigen::Matrix4d> SmoothCameraTrajectory(const std::vector<Eigen::Mat
   double pos2 = 0.0, rot2 = 0.0;
   for (int f = 0; f < n; ++f) {
     const Eigen::Matrix3d r = rotation[f] * ExpSO3(omega[f]);
-    out[f] = CamFromWorld(r, centre[f] + offset[f]);
+    out[f] = CamFromWorldPose(r, centre[f] + offset[f]);
     if (valid[f]) {
       pos2 += offset[f].squaredNorm();
       rot2 += std::pow(omega[f].norm() / kDeg, 2);

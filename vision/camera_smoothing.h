@@ -24,6 +24,15 @@ namespace vipcap {
 inline Eigen::Vector3d CameraCentre(const Eigen::Matrix4d& cam_from_world) {
   return -cam_from_world.topLeftCorner<3, 3>().transpose() * cam_from_world.topRightCorner<3, 1>();
 }
+// Its inverse: the cam_from_world pose of a camera with body rotation world_from_camera and
+// centre c (m, world).
+inline Eigen::Matrix4d CamFromWorldPose(const Eigen::Matrix3d& world_from_camera,
+                                        const Eigen::Vector3d& centre) {
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  m.topLeftCorner<3, 3>() = world_from_camera.transpose();
+  m.topRightCorner<3, 1>() = -world_from_camera.transpose() * centre;
+  return m;
+}
 
 // cam_from_world for every frame: invalid frames (no pose) get the pose interpolated between the
 // nearest valid frames before and after (camera centre linearly, rotation by slerp), or the

@@ -121,12 +121,8 @@ TEST(HeadingDriftPipeline, RecoversTheDriftOfObservedSensors) {
   EXPECT_EQ(nlohmann::json::parse(ReadFileText(all.report_path))["fusion"]["persons"][0]["heading_sensors"].size(), 6u);
   config.fusion.fusion.heading_sensors = "left_shin, left_knee";
   options.out = dir.File("bad");
-  try {
-    RunPipeline(folder, config, options);
-    ADD_FAILURE() << "an unknown sensor name must fail";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("'left_knee' is no wearer's sensor"), std::string::npos) << e.what();
-  }
+  testing::ExpectContains(testing::ErrorOf([&] { RunPipeline(folder, config, options); }),
+                          {"'left_knee' is no wearer's sensor"});
 }
 
 }  // namespace

@@ -8,7 +8,6 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/error.h"
 #include "core/file_util.h"
 #include "datasets/synth.h"
 #include "pipeline/run_pipeline.h"
@@ -53,12 +52,8 @@ TEST(LongTakeAssociation, DriftingWearerKeepsItsTracklet) {
   // the fusion has no detection to link the camera with.
   config.associate.association.offset_window_s = 0.0;
   options.out = dir.File("whole");
-  try {
-    RunPipeline(folder, config, options);
-    ADD_FAILURE() << "expected the fusion to find no associated detection";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("cannot link the camera"), std::string::npos) << e.what();
-  }
+  testing::ExpectContains(testing::ErrorOf([&] { RunPipeline(folder, config, options); }),
+                          {"cannot link the camera"});
 }
 
 }  // namespace

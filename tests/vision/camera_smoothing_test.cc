@@ -28,15 +28,6 @@ Eigen::Vector3d TrueCentre(int f) {
                          3.0 * std::sin(0.2 * t));
 }
 
-Eigen::Matrix4d CamFromWorld(const Eigen::Matrix3d& world_from_camera, const Eigen::Vector3d& c) {
-  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
-  m.topLeftCorner<3, 3>() = world_from_camera.transpose();
-  m.topRightCorner<3, 1>() = -world_from_camera.transpose() * c;
-  return m;
-}
-Eigen::Vector3d Centre(const Eigen::Matrix4d& m) {
-  return -m.topLeftCorner<3, 3>().transpose() * m.topRightCorner<3, 1>();
-}
 double AngleDeg(const Eigen::Matrix4d& m, const Eigen::Matrix3d& world_from_camera) {
   return LogSO3(Eigen::Matrix3d(m.topLeftCorner<3, 3>() * world_from_camera)).norm() / kDeg;
 }
@@ -49,7 +40,7 @@ Errors RmsError(const std::vector<Eigen::Matrix4d>& poses, const std::vector<boo
   int n = 0;
   for (size_t f = 0; f < poses.size(); ++f) {
     if (!valid[f]) continue;
-    e.position_m += (Centre(poses[f]) - TrueCentre(static_cast<int>(f))).squaredNorm();
+    e.position_m += (CameraCentre(poses[f]) - TrueCentre(static_cast<int>(f))).squaredNorm();
     e.rotation_deg += std::pow(AngleDeg(poses[f], TrueRotation(static_cast<int>(f))), 2);
     ++n;
   }
@@ -67,7 +58,7 @@ TEST(CameraSmoothing, RemovesPerFrameNoiseAndKeepsTheMotion) {
   for (int f = 0; f < n; ++f) {
     const Eigen::Vector3d dc(noise(rng), noise(rng), noise(rng));
     const Eigen::Vector3d dr(noise(rng), noise(rng), noise(rng));
-    measured[f] = CamFromWorld(TrueRotation(f) * ExpSO3(Eigen::Vector3d(0.1 * kDeg * dr)),
+    measured[f] = CamFromWorldPose(TrueRotation(f) * ExpSO3(Eigen::Vector3d(0.1 * kDeg * dr)),
                                TrueCentre(f) + 0.006 * dc);
   }
   for (int f = 80; f < 86; ++f) {  // a gap: no pose (identity, as the camera stage stores it)
@@ -88,7 +79,7 @@ TEST(CameraSmoothing, RemovesPerFrameNoiseAndKeepsTheMotion) {
   EXPECT_GT(summary.position_change_rms_m, 0.002);
   // The gap is bridged along the motion, not left at the identity.
   for (int f = 80; f < 86; ++f) {
-    EXPECT_LT((Centre(smoothed[f]) - TrueCentre(f)).norm(), 0.02) << f;
+    EXPECT_LT((CameraCentre(smoothed[f]) - TrueCentre(f)).norm(), 0.02) << f;
     EXPECT_LT(AngleDeg(smoothed[f], TrueRotation(f)), 0.5) << f;
   }
 }
@@ -99,7 +90,7 @@ TEST(CameraSmoothing, ExactConstantVelocityMotionIsKept) {
   std::vector<Eigen::Matrix4d> poses(n);
   for (int f = 0; f < n; ++f) {
     const double t = f / kRate;
-    poses[f] = CamFromWorld(ExpSO3(Eigen::Vector3d(0.0, 0.3 * t, 0.0)), Eigen::Vector3d(0.5 * t, 1.4, 2.0));
+    poses[f] = CamFromWorldPose(ExpSO3(Eigen::Vector3d(0.0, 0.3 * t, 0.0)), Eigen::Vector3d(0.5 * t, 1.4, 2.0));
   }
   const std::vector<Eigen::Matrix4d> out =
       SmoothCameraTrajectory(poses, std::vector<bool>(n, true), kRate, CameraSmoothingOptions());
