@@ -65,6 +65,28 @@ PoseSequence PersonPoses(const Result& result, int person, const BodyModel& mode
   return seq;
 }
 
+// The reference person as PersonPoses gives it, with 3DPW's frame mask applied.
+PoseSequence ReferencePoses(const Result& reference, int p, const BodyModel& model,
+                            EvaluationFrame frame) {
+  PoseSequence seq = PersonPoses(reference, p, model, frame);
+  Eigen::MatrixXd poses2d(reference.num_frames(), 3 * kPw3dNumKeypoints);
+  for (int i = 0; i < reference.num_frames(); ++i) {
+    poses2d.row(i) = Eigen::Map<const Eigen::RowVectorXd>(reference.poses2d[p][i].data(),
+                                                          3 * kPw3dNumKeypoints);
+  }
+  std::vector<bool> protocol = Pw3dValidFrames(reference.campose_valid[p], poses2d);
+  // An IMU-only reference (no frame has a valid camera or any 2D pose: `vipcap synth
+  // --no-video`, `vipcap sip` on an IMU capture) has no 3DPW mask to apply: every frame is
+  // evaluated (the per-frame validity of both sides still applies).
+  const bool imu_only = std::none_of(reference.campose_valid[p].begin(),
+                                     reference.campose_valid[p].end(),
+                                     [](bool v) { return v; }) &&
+                        poses2d.isZero(0.0);
+  if (imu_only) protocol.assign(reference.num_frames(), true);
+  for (int i = 0; i < reference.num_frames(); ++i) seq.valid[i] = seq.valid[i] && protocol[i];
+  return seq;
+}
+
 CameraTrajectory Trajectory(const Result& result) {
   CameraTrajectory trajectory;
   for (int i = 0; i < result.num_frames(); ++i) {
@@ -80,7 +102,74 @@ CameraTrajectory Trajectory(const Result& result) {
   return trajectory;
 }
 
+bool AmongParts(const std::vector<int>& joints) {
+  const std::vector<int>& parts = Pw3dOrientationJoints();
+  return std::all_of(joints.begin(), joints.end(), [&](int j) {
+    return std::find(parts.begin(), parts.end(), j) != parts.end();
+  });
+}
+
+// A challenge prediction as a PoseSequence: its joints, and its 9 part orientations placed at
+// their joint indices. The other 15 joints get the identity; no metric reads them (the caller
+// checks the joint lists, and clears the segment error that would).
+PoseSequence JointPredictionPoses(const JointPrediction& prediction, int person) {
+  PoseSequence seq;
+  seq.joints = prediction.joints[person];
+  seq.valid.assign(seq.joints.size(), true);
+  if (prediction.orientations.empty()) return seq;
+  const std::vector<int>& parts = Pw3dOrientationJoints();
+  for (const std::vector<Eigen::Matrix3d>& frame : prediction.orientations[person]) {
+    VIPCAP_CHECK(frame.size() == parts.size(), "9 orientations per frame, got ", frame.size());
+    std::vector<Eigen::Matrix3d> all(kSmplNumJoints, Eigen::Matrix3d::Identity());
+    for (size_t k = 0; k < parts.size(); ++k) all[parts[k]] = frame[k];
+    seq.orientations.push_back(std::move(all));
+  }
+  return seq;
+}
+
 }  // namespace
+
+EvaluationReport EvaluateJointPrediction(const JointPrediction& prediction,
+                                         const std::string& prediction_path,
+                                         const Result& reference,
+                                         const std::string& reference_path,
+                                         const std::vector<const BodyModel*>& reference_models,
+                                         const ResultEvaluationOptions& options) {
+  VIPCAP_CHECK(options.Check(), "invalid evaluation options");
+  VIPCAP_CHECK(static_cast<int>(reference_models.size()) == reference.num_persons(),
+               "one body model per person");
+  VIPCAP_CHECK(AmongParts(options.metrics.orientation_joints),
+               "a joint prediction has orientations of the 9 3DPW parts only");
+  if (options.frame != EvaluationFrame::kCamera) {
+    throw InputError(prediction_path, "a 3DPW challenge prediction (jointPositions only) is in "
+                     "the camera frame; the world frame needs a result with SMPL parameters");
+  }
+  if (prediction.num_persons() != reference.num_persons()) {
+    throw InputError(prediction_path, "has ", prediction.num_persons(), " persons, reference ",
+                     reference_path, " has ", reference.num_persons());
+  }
+  std::vector<PersonSequence> people;
+  for (int p = 0; p < reference.num_persons(); ++p) {
+    if (static_cast<int>(prediction.joints[p].size()) != reference.num_frames()) {
+      throw InputError(prediction_path, "person ", p, " has ", prediction.joints[p].size(),
+                       " video frames, reference ", reference_path, " has ",
+                       reference.num_frames());
+    }
+    PersonSequence person;
+    person.name = StrCat(reference.sequence, "/", p);
+    person.prediction = JointPredictionPoses(prediction, p);
+    person.reference = ReferencePoses(reference, p, *reference_models[p], options.frame);
+    people.push_back(std::move(person));
+  }
+  EvaluationReport report = EvaluateSequences(people, {}, options.metrics);
+  // The segment error over all joints would read the 15 orientations the prediction lacks.
+  const std::vector<int>& segments = options.metrics.sip_segments;
+  if (segments.empty() || !AmongParts(segments)) {
+    report.pooled.angular_error_deg = kMetricNaN;
+    for (auto& [name, metrics] : report.sequences) metrics.angular_error_deg = kMetricNaN;
+  }
+  return report;
+}
 
 EvaluationReport EvaluateResult(const Result& prediction, const std::string& prediction_path,
                                 const BodyModel& prediction_model, const Result& reference,
@@ -117,24 +206,7 @@ EvaluationReport EvaluateResult(const Result& prediction, const std::string& pre
     PersonSequence person;
     person.name = StrCat(reference.sequence, "/", p);
     person.prediction = PersonPoses(prediction, p, *prediction_models[p], options.frame);
-    person.reference = PersonPoses(reference, p, *reference_models[p], options.frame);
-    Eigen::MatrixXd poses2d(reference.num_frames(), 3 * kPw3dNumKeypoints);
-    for (int i = 0; i < reference.num_frames(); ++i) {
-      poses2d.row(i) = Eigen::Map<const Eigen::RowVectorXd>(reference.poses2d[p][i].data(),
-                                                            3 * kPw3dNumKeypoints);
-    }
-    std::vector<bool> protocol = Pw3dValidFrames(reference.campose_valid[p], poses2d);
-    // An IMU-only reference (no frame has a valid camera or any 2D pose: `vipcap synth
-    // --no-video`, `vipcap sip` on an IMU capture) has no 3DPW mask to apply: every frame is
-    // evaluated (the per-frame validity of both sides still applies).
-    const bool imu_only = std::none_of(reference.campose_valid[p].begin(),
-                                       reference.campose_valid[p].end(),
-                                       [](bool v) { return v; }) &&
-                          poses2d.isZero(0.0);
-    if (imu_only) protocol.assign(reference.num_frames(), true);
-    for (int i = 0; i < reference.num_frames(); ++i) {
-      person.reference.valid[i] = person.reference.valid[i] && protocol[i];
-    }
+    person.reference = ReferencePoses(reference, p, *reference_models[p], options.frame);
     people.push_back(std::move(person));
   }
   std::vector<CameraSequence> cameras = {

@@ -45,4 +45,30 @@ EvaluationReport EvaluateResult(const Result& prediction, const std::string& pre
                                 const BodyModel& reference_model,
                                 const ResultEvaluationOptions& options = {});
 
+// A 3DPW challenge prediction: per person and video frame only joints and, optionally, the
+// global orientations of the 9 MPJAE parts, both in the camera frame of that image, as 3DPW's
+// evaluate.py reads `jointPositions` and `orientations` (it never moves predictions).
+struct JointPrediction {
+  std::vector<PointSequence> joints;           // P × N × (24 × 3): joint_in_camera (m)
+  std::vector<RotationSequence> orientations;  // P × N × 9: camera_from_part, parts in
+                                               // Pw3dOrientationJoints() order; empty = none
+  int num_persons() const { return static_cast<int>(joints.size()); }
+  int num_frames() const { return joints.empty() ? 0 : static_cast<int>(joints[0].size()); }
+};
+
+// Evaluates a JointPrediction against a reference result the way 3DPW's evaluate.py does: the
+// reference's SMPL joints and rotations in its camera frames, its frame mask, the prediction
+// compared as given. MPJPE, PA-MPJPE, PCK, AUC, the SIP joint error, positions and jitter come
+// from the joints; (PA-)MPJAE and the SIP-joint angular error (hips and shoulders are among the
+// 9 parts) from the orientations when given. What needs the other 15 orientations, the mesh or
+// a camera (segment angular error over all joints, validation sensors, camera ATE) is NaN.
+// options.frame must be kCamera; options.metrics.orientation_joints must be among the 9 parts.
+// InputError (naming both files) when persons or frames differ.
+EvaluationReport EvaluateJointPrediction(const JointPrediction& prediction,
+                                         const std::string& prediction_path,
+                                         const Result& reference,
+                                         const std::string& reference_path,
+                                         const std::vector<const BodyModel*>& reference_models,
+                                         const ResultEvaluationOptions& options = {});
+
 }  // namespace vipcap

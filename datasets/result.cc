@@ -401,8 +401,9 @@ void WriteResult(const std::string& path, const Result& r) {
   WriteNpz(path, npz);
 }
 
-Result ReadResult(const std::string& path) {
-  const NpzFile npz = ReadNpz(path);
+Result ReadResult(const std::string& path) { return ResultFromArrays(ReadNpz(path)); }
+
+Result ResultFromArrays(const NpzFile& npz) {
   const Reader in(npz);
   Result r;
   if (in.Has("vipcap_version")) {

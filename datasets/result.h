@@ -31,6 +31,8 @@
 
 namespace vipcap {
 
+class NpzFile;
+
 inline constexpr const char* kResultFormatName = "vipcap-result";
 inline constexpr int kResultFormatVersion = 1;
 inline constexpr int kPw3dNumKeypoints = 18;  // COCO-18
@@ -89,6 +91,9 @@ struct Result {
 // reads fine), vipcap_ keys optional. Accepts float32/float64 for numbers, any integer or bool
 // dtype for ids and masks (mask values must be 0/1). Unknown keys are ignored.
 Result ReadResult(const std::string& path);
+// The same from arrays already read (npz.path() names them in errors), e.g. a 3DPW sequence
+// pickle converted by datasets/pw3d_files.h.
+Result ResultFromArrays(const NpzFile& npz);
 // Writes float64 arrays, uint8 masks (3DPW's dtype), int64 ids, unicode strings, plus
 // vipcap_format and vipcap_version. Exact round trip. Throws Error if !result.Check(). Atomic.
 void WriteResult(const std::string& path, const Result& result);
