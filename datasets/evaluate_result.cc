@@ -141,8 +141,8 @@ EvaluationReport EvaluateJointPrediction(const JointPrediction& prediction,
   VIPCAP_CHECK(AmongParts(options.metrics.orientation_joints),
                "a joint prediction has orientations of the 9 3DPW parts only");
   if (options.frame != EvaluationFrame::kCamera) {
-    throw InputError(prediction_path, "a 3DPW challenge prediction (jointPositions only) is in "
-                     "the camera frame; the world frame needs a result with SMPL parameters");
+    throw InputError(prediction_path, "a 3DPW challenge prediction (joints, no SMPL parameters) "
+                     "is in the camera frame; the world frame needs a result with SMPL parameters");
   }
   if (prediction.num_persons() != reference.num_persons()) {
     throw InputError(prediction_path, "has ", prediction.num_persons(), " persons, reference ",

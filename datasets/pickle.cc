@@ -112,7 +112,11 @@ bool Latin1Bytes(const std::string& utf8, std::string* out) {
 bool ValidUtf8(const std::string& s) {
   for (size_t i = 0; i < s.size();) {
     const auto c = static_cast<unsigned char>(s[i]);
-    const size_t n = c < 0x80 ? 1 : (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xe ? 3 : (c >> 3) == 0x1e ? 4 : 0;
+    const size_t n = c < 0x80           ? 1
+                     : (c >> 5) == 0x6  ? 2
+                     : (c >> 4) == 0xe  ? 3
+                     : (c >> 3) == 0x1e ? 4
+                                        : 0;
     if (n == 0 || i + n > s.size()) return false;
     for (size_t k = 1; k < n; ++k) {
       if ((static_cast<unsigned char>(s[i + k]) & 0xc0) != 0x80) return false;
@@ -263,7 +267,9 @@ void Machine::Step() {
     }
     case kFrame: {  // framing only groups the opcodes that follow
       const uint64_t n = Unsigned(8);
-      if (n > size_ - at_) Fail(StrCat("frame of ", n, " bytes, the file has ", size_ - at_, " left"));
+      if (n > size_ - at_) {
+        Fail(StrCat("frame of ", n, " bytes, the file has ", size_ - at_, " left"));
+      }
       return;
     }
     case kMark: marks_.push_back(std::move(stack_)), stack_.clear(); return;
@@ -341,8 +347,8 @@ void Machine::Step() {
       const uint64_t v = n ? Unsigned(static_cast<int>(n)) : 0;
       PickleObject* o = New(PickleType::kInt);
       // Two's complement of n bytes, sign-extended.
-      o->integer = (n && n < 8 && (v >> (8 * n - 1)) & 1) ? static_cast<int64_t>(v - (1ull << (8 * n)))
-                                                         : static_cast<int64_t>(v);
+      const bool negative = n > 0 && n < 8 && ((v >> (8 * n - 1)) & 1);
+      o->integer = negative ? static_cast<int64_t>(v - (1ull << (8 * n))) : static_cast<int64_t>(v);
       Push(o);
       return;
     }

@@ -146,7 +146,8 @@ TEST(PickleTest, SizesLargerThanTheFileAreRejectedBeforeAllocating) {
   ExpectContains(ErrorFor(p.bytes()), {"bad.pkl: byte ", "(BUILD)", "(1000000000, 1000000000)",
                                        "the pickle holds 8"});
   // A FRAME longer than the file, a LONG1 wider than 64 bits.
-  std::string frame = PickleBuilder().Proto(4).Op('\x95').bytes() + std::string("\x10\0\0\0\0\0\0\0", 8);
+  const std::string frame =
+      PickleBuilder().Proto(4).Op('\x95').bytes() + std::string("\x10\0\0\0\0\0\0\0", 8);
   ExpectContains(ErrorFor(frame + "N."), {"byte 2 (FRAME)", "frame of 16 bytes"});
   ExpectContains(ErrorFor(PickleBuilder().Proto().Op('\x8a').Byte(9).Raw("123456789").bytes()),
                  {"byte 2 (LONG1)", "9-byte integer"});

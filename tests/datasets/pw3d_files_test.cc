@@ -281,7 +281,8 @@ std::vector<double> ClosedFormErrorsMm(const RowMatrixX3d& x, double s, double t
   for (int j = 0; j < 24; ++j) {
     const Eigen::Vector3d d = (x.row(j) - x.row(0)).transpose();
     const double dd = d.squaredNorm(), da = d.dot(a);
-    const double sq = (s * s + 1) * dd - 2 * s * (dd * std::cos(theta) + (1 - std::cos(theta)) * da * da);
+    const double c = std::cos(theta);
+    const double sq = (s * s + 1) * dd - 2 * s * (dd * c + (1 - c) * da * da);
     e.push_back(1000.0 * std::sqrt(std::max(sq, 0.0)));
   }
   return e;
