@@ -7,6 +7,7 @@
 #include "core/file_util.h"
 #include "core/progress.h"
 #include "datasets/evaluate_result.h"
+#include "datasets/pw3d_files.h"
 
 namespace vipcap::apps {
 namespace {
@@ -23,8 +24,11 @@ int RunEval(const EvalArgs& args) {
     CheckNotAnInput(args.out, {args.pred, args.ref, args.model, args.ref_model, args.male_model,
                                args.female_model});
   }
-  Result pred = ReadResult(args.pred);
-  Result ref = ReadResult(args.ref);
+  // Either file may be a result.npz or a 3DPW pickle; the prediction may also be a 3DPW
+  // challenge prediction (jointPositions, orientations: no SMPL parameters).
+  const NpzFile pred_arrays = ReadResultArrays(args.pred);
+  const bool joint_prediction = IsJointPrediction(pred_arrays);
+  const Result ref = ResultFromArrays(ReadResultArrays(args.ref));
   std::shared_ptr<const BodyModel> pred_model = LoadBodyModel(args.model);
   std::shared_ptr<const BodyModel> ref_model =
       args.ref_model.empty() ? pred_model : LoadBodyModel(args.ref_model);
@@ -45,11 +49,18 @@ int RunEval(const EvalArgs& args) {
   options.frame = args.frame == "world" ? EvaluationFrame::kWorld : EvaluationFrame::kCamera;
   options.metrics.fps = args.fps;
   Progress::Message("eval", StrCat(ref.num_persons(), " person(s), ", ref.num_frames(),
-                                   " frames, compared in the ", args.frame, " frame"),
+                                   " frames, compared in the ", args.frame, " frame",
+                                   joint_prediction ? " (3DPW challenge prediction)" : ""),
                     args.quiet);
-  EvaluationReport report = EvaluateResult(pred, args.pred, models_for(pred, pred_model.get()),
-                                           ref, args.ref, models_for(ref, ref_model.get()),
-                                           options);
+  EvaluationReport report;
+  if (joint_prediction) {
+    report = EvaluateJointPrediction(JointPredictionFromArrays(pred_arrays), args.pred, ref,
+                                     args.ref, models_for(ref, ref_model.get()), options);
+  } else {
+    const Result pred = ResultFromArrays(pred_arrays);
+    report = EvaluateResult(pred, args.pred, models_for(pred, pred_model.get()), ref, args.ref,
+                            models_for(ref, ref_model.get()), options);
+  }
   std::cout << report.FormatTable();
   if (!args.out.empty()) {
     nlohmann::json json = report.ToJson(args.per_frame);
@@ -68,8 +79,14 @@ void RegisterEvalCommand(CLI::App& app, CommandRegistry& registry) {
   CLI::App* cmd = app.add_subcommand(
       "eval", "Evaluate a result against a reference (3DPW protocol, SIP metrics, camera)");
   auto args = std::make_shared<EvalArgs>();
-  cmd->add_option("--pred", args->pred, "Predicted result.npz")->required()->check(CLI::ExistingFile);
-  cmd->add_option("--ref", args->ref, "Reference result.npz")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--pred", args->pred,
+                  "Prediction: result.npz, 3DPW .pkl, or 3DPW challenge prediction (.pkl/.npz "
+                  "with jointPositions [+ orientations], camera frame)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--ref", args->ref, "Reference: result.npz or a 3DPW sequence .pkl")
+      ->required()
+      ->check(CLI::ExistingFile);
   cmd->add_option("--out", args->out, "Write the report as JSON here");
   cmd->add_option("--model", args->model, "Body model of the prediction: builtin or SMPL .npz")
       ->capture_default_str();
