@@ -239,6 +239,7 @@ class Machine {
   }
 
   void Step();
+  void StepScalar();
   void PushGlobal(const std::string& module, const std::string& name);
   void Reduce();
   void Build();
@@ -326,6 +327,13 @@ void Machine::Step() {
     }
     case kReduce: Reduce(); return;
     case kBuild: Build(); return;
+    default: StepScalar();
+  }
+}
+
+// The opcodes that push one number, bool, None or string.
+void Machine::StepScalar() {
+  switch (op_) {
     case kNone: Push(New(PickleType::kNone)); return;
     case kNewTrue: case kNewFalse: {
       PickleObject* o = New(PickleType::kBool);
