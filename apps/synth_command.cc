@@ -31,6 +31,9 @@ int RunSynth(SynthArgs args) {
     throw InputError("--keypoints", "'", args.keypoints, "' must be BODY_25 or COCO_18");
   }
   args.options.video = !args.no_video;
+  // The routine by default where there is a video to estimate the headings from (capture.json
+  // calibration "video"/"shared"); an IMU-only capture has no heading it could declare.
+  if (args.options.calibration_still_s < 0.0) args.options.calibration_still_s = args.no_video ? 0.0 : 1.0;
   args.options.validation_sensors = !args.no_validation;
   args.options.gyro = !args.no_gyro;
   std::string problem;
@@ -87,6 +90,15 @@ void RegisterSynthCommand(CLI::App& app, CommandRegistry& registry) {
   cmd->add_flag("--no-validation-sensors", args->no_validation,
                 "Only the six SIP sensors (no upper-arm/thigh validation sensors)");
   cmd->add_flag("--no-gyro", args->no_gyro, "Leave out the gyroscope columns");
+  o.calibration_still_s = -1.0;  // resolved after parsing: 1 s with video, 0 without
+  cmd->add_option("--calib-still", o.calibration_still_s,
+                  "Still T-pose at the start of every wearer's motion (s; 0 = no calibration routine; "
+                  "default 1 with video, 0 with --no-video)");
+  cmd->add_option("--calib-blend", o.calibration_blend_s, "Blend from the T-pose into the motion (s)")
+      ->capture_default_str();
+  cmd->add_flag("--shared-heading", o.shared_inertial_heading,
+                "One inertial heading per wearer (magnetometer-synced suit; capture.json heading "
+                "\"shared\") instead of independent headings (\"video\")");
   cmd->add_flag("--force", args->force,
                 "Replace a previous `vipcap synth` output in --out (other files are kept)");
   cmd->add_flag("--quiet", args->quiet, "No progress on stderr");

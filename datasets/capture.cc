@@ -128,6 +128,27 @@ void RequireFile(const Capture& c, const std::string& manifest, const std::strin
 }
 
 // The one check shared by Check() and the parser: returns "" or a message "key: problem".
+bool EndsWith(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+CaptureCalibration ParseCalibration(const Fields& person, const std::string& manifest_path,
+                                    const std::string& where) {
+  const std::string cw = where + ".calibration";
+  const Fields f(RequireObject(person.Get("calibration"), manifest_path, cw), manifest_path, cw);
+  f.RejectUnknown({"pose", "start_s", "duration_s", "heading"});
+  CaptureCalibration cal;
+  cal.pose = f.String("pose");
+  std::string why;
+  if (!CheckCalibrationPoseSpec(cal.pose, &why)) f.Fail("pose", why);
+  cal.start_s = f.Number("start_s");
+  if (f.Has("duration_s")) cal.duration_s = f.Number("duration_s");
+  if (!(cal.duration_s > 0.0)) f.Fail("duration_s", StrCat(cal.duration_s, " must be > 0 (s)"));
+  cal.heading = f.String("heading", "");
+  if (!cal.heading.empty() && !CheckCalibrationHeadingSpec(cal.heading, &why)) f.Fail("heading", why);
+  return cal;
+}
+
 std::string StructuralProblem(const Capture& c) {
   if (c.version != kCaptureFormatVersion) {
     return StrCat("version: ", c.version, " is not supported (this vipcap reads version ",
@@ -158,6 +179,18 @@ std::string StructuralProblem(const Capture& c) {
                     kMinHeightM, "..", kMaxHeightM, ")");
     }
     if (person.imu.empty()) return where + ".imu: must name the person's IMU CSV";
+    if (person.calibration) {
+      const CaptureCalibration& cal = *person.calibration;
+      std::string why;
+      if (!CheckCalibrationPoseSpec(cal.pose, &why)) return StrCat(where, ".calibration.pose: ", why);
+      if (!std::isfinite(cal.start_s)) return where + ".calibration.start_s: not finite";
+      if (!(cal.duration_s > 0.0) || !std::isfinite(cal.duration_s)) {
+        return StrCat(where, ".calibration.duration_s: ", cal.duration_s, " must be > 0 (s)");
+      }
+      if (!cal.heading.empty() && !CheckCalibrationHeadingSpec(cal.heading, &why)) {
+        return StrCat(where, ".calibration.heading: ", why);
+      }
+    }
     if (person.sensors.empty()) return where + ".sensors: at least one sensor is required";
     std::set<std::string> names;
     for (size_t s = 0; s < person.sensors.size(); ++s) {
@@ -219,6 +252,13 @@ std::string StructuralProblem(const Capture& c) {
       return StrCat("detections.first_index: ", d.first_index, " must be ≥ 0");
     }
   }
+  for (size_t p = 0; p < c.persons.size(); ++p) {
+    const auto& cal = c.persons[p].calibration;
+    if (cal && (cal->heading == "video" || cal->heading == "shared") && !c.video) {
+      return StrCat("persons[", p, "].calibration.heading: \"", cal->heading,
+                    "\" estimates the heading from the video, and the capture has none");
+    }
+  }
   return "";
 }
 
@@ -229,6 +269,9 @@ void CheckFiles(const Capture& c, const std::string& manifest) {
     RequireFile(c, manifest, where + ".imu", person.imu);
     if (person.body_model != "builtin") {
       RequireFile(c, manifest, where + ".body_model", person.body_model);
+    }
+    if (person.calibration && EndsWith(person.calibration->pose, ".npy")) {
+      RequireFile(c, manifest, where + ".calibration.pose", person.calibration->pose);
     }
   }
   if (c.video) {
@@ -250,6 +293,28 @@ void CheckFiles(const Capture& c, const std::string& manifest) {
 }
 
 }  // namespace
+
+bool CheckCalibrationPoseSpec(const std::string& pose, std::string* problem) {
+  if (pose == "tpose" || pose == "apose" || pose == "npose" ||
+      (pose.size() > 4 && EndsWith(pose, ".npy"))) {
+    return true;
+  }
+  if (problem) *problem = StrCat("'", pose, "' must be \"tpose\", \"apose\", \"npose\" or a .npy of 72 values");
+  return false;
+}
+
+bool CheckCalibrationHeadingSpec(const std::string& heading, std::string* problem) {
+  if (heading == "video" || heading == "shared") return true;
+  for (const char* prefix : {"aligned:", "forward:", "given:"}) {
+    const std::string p(prefix);
+    if (heading.rfind(p, 0) == 0 && heading.size() > p.size()) return true;
+  }
+  if (problem) {
+    *problem = StrCat("'", heading, "' must be \"video\", \"shared\", \"aligned:SENSOR@T\", "
+                      "\"forward:SENSOR:x,y,z\" or \"given:FILE\"");
+  }
+  return false;
+}
 
 const char* SensorRoleName(SensorRole role) {
   return role == SensorRole::kTracking ? "tracking" : "validation";
@@ -395,7 +460,8 @@ Capture ParseCaptureManifest(const std::string& text, const std::string& manifes
   for (size_t p = 0; p < persons.size(); ++p) {
     const std::string where = StrCat("persons[", p, "]");
     const Fields f(RequireObject(persons[p], manifest_path, where), manifest_path, where);
-    f.RejectUnknown({"id", "gender", "body_model", "betas", "height_m", "imu", "sensors"});
+    f.RejectUnknown({"id", "gender", "body_model", "betas", "height_m", "imu", "sensors",
+                     "calibration"});
     CapturePerson person;
     person.id = f.String("id");
     person.gender = f.String("gender");
@@ -410,6 +476,7 @@ Capture ParseCaptureManifest(const std::string& text, const std::string& manifes
     }
     if (f.Has("height_m")) person.height_m = f.Number("height_m");
     person.imu = f.String("imu");
+    if (f.Has("calibration")) person.calibration = ParseCalibration(f, manifest_path, where);
     const json& sensors = f.Get("sensors");
     if (!sensors.is_array()) f.Wrong("sensors", "an array", sensors);
     for (size_t s = 0; s < sensors.size(); ++s) {
@@ -496,6 +563,15 @@ Capture ParseCaptureManifest(const std::string& text, const std::string& manifes
     if (c.reference.empty()) top.Fail("reference", "must not be empty (omit the key instead)");
   }
 
+  // The default heading: from the video where there is one; an IMU-only capture must declare it.
+  for (size_t p = 0; p < c.persons.size(); ++p) {
+    if (!c.persons[p].calibration || !c.persons[p].calibration->heading.empty()) continue;
+    if (!c.video) {
+      throw InputError(manifest_path, "key 'persons[", p, "].calibration.heading': required for a "
+                       "capture without video (aligned:SENSOR@T, forward:SENSOR:x,y,z or given:FILE)");
+    }
+    c.persons[p].calibration->heading = "video";
+  }
   const std::string problem = StructuralProblem(c);
   if (!problem.empty()) {
     const size_t colon = problem.find(": ");  // "KEY: what"; keys never hold ": "
@@ -545,6 +621,15 @@ std::string FormatCaptureManifest(const Capture& c) {
     if (!person.betas.empty()) p["betas"] = person.betas;
     if (person.height_m) p["height_m"] = *person.height_m;
     p["imu"] = person.imu;
+    if (person.calibration) {
+      const CaptureCalibration& cal = *person.calibration;
+      ordered_json jc;
+      jc["pose"] = cal.pose;
+      jc["start_s"] = cal.start_s;
+      jc["duration_s"] = cal.duration_s;
+      if (!cal.heading.empty()) jc["heading"] = cal.heading;
+      p["calibration"] = std::move(jc);
+    }
     p["sensors"] = ordered_json::array();
     for (const CaptureSensor& s : person.sensors) {
       ordered_json js;

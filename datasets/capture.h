@@ -49,6 +49,27 @@ struct CaptureSensor {
   SensorRole role = SensorRole::kTracking;
 };
 
+// The calibration routine a wearer performed (capture.json persons[i].calibration): a pose held
+// still from start_s for duration_s (IMU clock), from which each sensor's mounting
+// (bone_from_sensor) follows, and where each sensor's heading about gravity comes from.
+// docs/capture-format.md, "Calibration"; docs/calibration.md derives it.
+struct CaptureCalibration {
+  std::string pose = "tpose";  // "tpose" | "apose" | "npose" (arms down) | a .npy of 72 values
+                               // (relative to the capture folder): the pose held still
+  double start_s = 0.0;        // start of the still pose (IMU clock, s)
+  double duration_s = 0.5;     // how long it is held (s), > 0
+  // "video": every sensor's heading unknown, estimated from the video (needs video + camera);
+  // "shared": the sensors share one inertial heading (magnetometer-synced systems), one heading
+  //           per person estimated from the video;
+  // "aligned:SENSOR@T", "forward:SENSOR:x,y,z", "given:FILE" (IMU-only declarations, as the
+  //           flags of `vipcap sip` take them). Default: "video" when the capture has a video.
+  std::string heading;
+};
+// "tpose" | "apose" | "npose" | ends in .npy; "video" | "shared" | aligned:/forward:/given: with
+// a non-empty rest. False with the reason otherwise.
+bool CheckCalibrationPoseSpec(const std::string& pose, std::string* problem = nullptr);
+bool CheckCalibrationHeadingSpec(const std::string& heading, std::string* problem = nullptr);
+
 struct CapturePerson {
   std::string id;                      // unique, non-empty
   std::string gender;                  // "male", "female" or "neutral"
@@ -57,6 +78,7 @@ struct CapturePerson {
   std::optional<double> height_m;      // body height if known (m)
   std::string imu;                     // this person's IMU CSV (relative path)
   std::vector<CaptureSensor> sensors;  // ≥ 1
+  std::optional<CaptureCalibration> calibration;  // the declared routine, if any
 
   std::vector<std::string> SensorNames() const;
 };

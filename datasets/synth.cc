@@ -209,6 +209,13 @@ bool SynthOptions::Check(std::string* problem) const {
   std::string noise_problem;
   if (!noise.Check(&noise_problem)) return fail("noise." + noise_problem);
   if (motion.empty()) return fail("motion: must not be empty");
+  if (!(calibration_still_s >= 0.0) || !(calibration_blend_s >= 0.0)) {
+    return fail("calibration_still_s, calibration_blend_s: must be ≥ 0 (s)");
+  }
+  if (calibration_still_s > 0.0 && calibration_still_s < 0.3) {
+    return fail(StrCat("calibration_still_s: ", calibration_still_s, " s is too short to hold a pose (≥ 0.3 s, or 0)"));
+  }
+  if (!(shared_heading_spread_deg >= 0.0)) return fail("shared_heading_spread_deg: must be ≥ 0");
   if (people < 1) return fail(StrCat("people: ", people, " must be ≥ 1"));
   if (people > 16) return fail(StrCat("people: ", people, " is more than 16"));
   if (bystanders < 0 || bystanders > 16) {
@@ -527,6 +534,45 @@ std::vector<double> ResampleLinear(const std::vector<double>& values, double rat
 
 }  // namespace
 
+// ---- The calibration routine ------------------------------------------------------------------
+
+int RoutineFrames(const SynthOptions& o) {
+  if (!(o.calibration_still_s > 0.0)) return 0;
+  return static_cast<int>(std::llround((o.calibration_still_s + o.calibration_blend_s) * o.imu_rate_hz));
+}
+
+// A still T-pose facing the motion's first facing, feet on the floor, then a C¹ blend (per-joint
+// slerp, smoothstep) into the motion's first frame; the motion follows unchanged.
+Motion PrependCalibrationRoutine(const BodyModel& model, const Eigen::VectorXd& betas,
+                                 const SynthOptions& o, const Motion& motion) {
+  const int total = RoutineFrames(o);
+  if (total == 0) return motion;
+  const int still = static_cast<int>(std::llround(o.calibration_still_s * o.imu_rate_hz));
+  const Eigen::Vector2d facing = Facing(motion, 0);
+  Eigen::VectorXd tpose = Eigen::VectorXd::Zero(kSmplNumPoseParams);
+  tpose(1) = std::atan2(facing.x(), facing.y());
+  const Eigen::Vector3d t0 = motion.trans.row(0).transpose();
+  const Eigen::Vector3d ttpose(t0.x(), -RestSoleY(model, betas), t0.z());
+  Motion out = motion;
+  const int M = motion.num_frames();
+  out.poses.resize(total + M, kSmplNumPoseParams);
+  out.trans.resize(total + M, 3);
+  for (int k = 0; k < total; ++k) {
+    const double x = k < still ? 0.0 : (k - still + 1.0) / (total - still + 1.0);
+    const double a = x * x * (3.0 - 2.0 * x);
+    for (int j = 0; j < kSmplNumJoints; ++j) {
+      const Eigen::Quaterniond q0 = AxisAngleToQuaternion(Eigen::Vector3d(tpose.segment<3>(3 * j)));
+      const Eigen::Quaterniond q1 =
+          AxisAngleToQuaternion(Eigen::Vector3d(motion.poses.block<1, 3>(0, 3 * j).transpose()));
+      out.poses.block<1, 3>(k, 3 * j) = QuaternionToAxisAngle(q0.slerp(a, q1)).transpose();
+    }
+    out.trans.row(k) = ((1.0 - a) * ttpose + a * t0).transpose();
+  }
+  out.poses.bottomRows(M) = motion.poses;
+  out.trans.bottomRows(M) = motion.trans;
+  return out;
+}
+
 // ---- The capture -----------------------------------------------------------------------------
 
 SynthCapture SynthesizeCapture(const SynthOptions& options) {
@@ -552,7 +598,7 @@ SynthCapture SynthesizeCapture(const SynthOptions& options) {
     // Round the offset to whole IMU samples so every slice stays inside the file.
     offset = std::floor(offset * rate) / rate;
   }
-  const int M = static_cast<int>(std::floor(length * rate + 1e-9)) + 1;
+  int M = static_cast<int>(std::floor(length * rate + 1e-9)) + 1;
   if (M < 3) {
     throw InputError(options.motion, "motion too short: ", length, " s gives ", M,
                      " IMU samples at ", rate, " Hz (need ≥ 3)");
@@ -575,6 +621,14 @@ SynthCapture SynthesizeCapture(const SynthOptions& options) {
     person.motion = PersonMotion(model, src, options, person.betas, start, M);
     cap.persons.push_back(std::move(person));
   }
+  // The calibration routine before the motion (the same length for every wearer).
+  const int routine = RoutineFrames(options);
+  for (SynthPerson& person : cap.persons) {
+    person.motion = PrependCalibrationRoutine(model, person.betas, options, person.motion);
+  }
+  M += routine;
+  cap.duration_s = (M - 1) / rate;
+  cap.routine_s = routine / rate;
   // File motions: put each wearer's lowest vertex (over ≤ 40 sampled frames) on the floor y = 0.
   if (spec.kind != MotionKind::kBuiltin) {
     for (SynthPerson& person : cap.persons) {
@@ -728,7 +782,11 @@ SynthCapture SynthesizeCapture(const SynthOptions& options) {
     r.joint_positions.push_back(joints);
     r.poses2d.push_back(options.video ? wearer_poses2d[p]
                                       : std::vector<Pw3dKeypoints>(N, ZeroKeypoints()));
-    r.campose_valid.push_back(std::vector<bool>(N, options.video));
+    std::vector<bool> campose_valid(N, options.video);
+    for (int f = 0; f < N; ++f) {
+      if (frame_times[f] < cap.routine_s) campose_valid[f] = false;  // evaluation: the motion only
+    }
+    r.campose_valid.push_back(campose_valid);
     std::vector<std::string> names;
     std::vector<Eigen::Matrix3d> gfi, bfs;
     Eigen::MatrixXd drift(person.sensors.size(), M60);
@@ -772,6 +830,14 @@ SynthCapture SynthesizeCapture(const SynthOptions& options) {
     cp.betas.assign(person.betas.data(), person.betas.data() + person.betas.size());
     cp.height_m = RestHeight(model, person.betas);
     cp.imu = StrCat("imu/", person.id, ".csv");
+    if (routine > 0 && options.video) {  // IMU-only: no heading the synthetic data could declare
+      CaptureCalibration cal;
+      cal.pose = "tpose";
+      cal.start_s = 0.1;  // inside the still T-pose, away from its ends
+      cal.duration_s = std::max(0.05, options.calibration_still_s - 0.2);
+      cal.heading = options.shared_inertial_heading ? "shared" : "video";
+      cp.calibration = cal;
+    }
     for (const SynthSensor& s : person.sensors) {
       CaptureSensor cs;
       cs.name = s.spec.name;

@@ -149,6 +149,15 @@ struct SynthOptions {
   double imu_rate_hz = 60.0;            // IMU sample rate (Hz)
   bool validation_sensors = true;       // 4 extra sensors (upper arms, thighs), role validation
   bool gyro = true;                     // write the gx, gy, gz columns
+  // -- Calibration routine at the start of every wearer's motion (capture.json calibration)
+  double calibration_still_s = 0.0;     // a still T-pose this long (s); 0 = no routine (`vipcap
+                                        // synth` and the demo: 1 s)
+  double calibration_blend_s = 1.0;     // then a smooth blend into the motion's first frame (s)
+  bool shared_inertial_heading = false; // one inertial heading per wearer (magnetometer-synced
+                                        // suits; capture.json heading "shared"), each sensor
+                                        // within shared_heading_spread_deg; else independent
+                                        // headings (heading "video")
+  double shared_heading_spread_deg = 2.0;  // std of each sensor's deviation from it (deg)
   // -- People
   double person_spacing_m = 1.2;        // wearers side by side, this far apart (m)
   double person_time_offset_s = 0.5;    // wearer p starts p × this into the motion (s), ≥ 0
@@ -244,6 +253,7 @@ struct SynthStats {
 struct SynthCapture {
   SynthOptions options;
   double duration_s = 0.0;                  // capture length on the IMU clock (s)
+  double routine_s = 0.0;                   // the calibration routine's length at the start (s)
   std::vector<SynthPerson> persons;
   std::vector<SynthBystander> bystanders;   // empty without video
   // Video (empty without options.video).

@@ -77,8 +77,15 @@ void SynthesizeImu(const BodyModel& model, const SynthOptions& options, int pers
     const double angle = DegToRad(noise.sensor_offset_deg) * (0.5 + mount.Uniform());
     const Eigen::Vector3d acc_bias = NormalVector(&mount, noise.acc_bias_mps2);
     const Eigen::Vector3d gyro_bias = NormalVector(&mount, noise.gyro_bias_radps);
-    sensor.global_from_inertial =
-        YUpFromZUp() * RotZ(noise.random_inertial_heading ? psi : 0.0);
+    double heading = noise.random_inertial_heading ? psi : 0.0;
+    if (options.shared_inertial_heading) {
+      // One heading per wearer, each sensor a little off it (own streams: the draws above stay).
+      SynthRandom person_stream(SynthSubSeed(options.seed, kMount, 100000 + person_index));
+      SynthRandom spread(SynthSubSeed(options.seed, kMount, 200000 + index));
+      heading = person_stream.Uniform(-kPi, kPi) +
+                DegToRad(options.shared_heading_spread_deg) * spread.Normal();
+    }
+    sensor.global_from_inertial = YUpFromZUp() * RotZ(heading);
     sensor.bone_from_sensor =
         angle > 0.0 ? Eigen::Matrix3d(ExpSO3(Eigen::Vector3d(angle * axis)))
                     : Eigen::Matrix3d::Identity();

@@ -245,6 +245,7 @@ const char* ReferencePoseKindName(ReferencePoseKind kind) {
     case ReferencePoseKind::kTPose: return "t-pose";
     case ReferencePoseKind::kAPose: return "a-pose";
     case ReferencePoseKind::kGiven: return "given";
+    case ReferencePoseKind::kNPose: return "n-pose";
   }
   return "?";
 }
@@ -265,6 +266,9 @@ Eigen::VectorXd ReferencePoseVector(ReferencePoseKind kind, double a_pose_arm_an
   switch (kind) {
     case ReferencePoseKind::kTPose:
       break;
+    case ReferencePoseKind::kNPose:
+      a_pose_arm_angle_deg = kNPoseArmAngleDeg;
+      [[fallthrough]];
     case ReferencePoseKind::kAPose: {
       if (!std::isfinite(a_pose_arm_angle_deg)) {
         throw Error(StrCat("calibration: a_pose_arm_angle_deg = ", a_pose_arm_angle_deg));

@@ -58,8 +58,10 @@ enum class ReferencePoseKind {
   kAPose,  // zero pose, arms lowered by a_pose_arm_angle_deg in the frontal plane:
            // θ_16 (left shoulder) = (0, 0, −a), θ_17 (right shoulder) = (0, 0, +a)
   kGiven,  // ImuCalibrationOptions::reference_pose (72 values, root orientation included)
+  kNPose,  // "arms down": the A-pose construction with kNPoseArmAngleDeg (arms at the sides)
 };
-const char* ReferencePoseKindName(ReferencePoseKind kind);  // "t-pose", "a-pose", "given"
+const char* ReferencePoseKindName(ReferencePoseKind kind);  // "t-pose", "a-pose", "given", "n-pose"
+inline constexpr double kNPoseArmAngleDeg = 85.0;  // arms this far below horizontal (deg)
 
 // The 72-vector of a reference pose (given: `given`, checked to have 72 finite values).
 Eigen::VectorXd ReferencePoseVector(ReferencePoseKind kind, double a_pose_arm_angle_deg = 45.0,

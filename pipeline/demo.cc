@@ -128,6 +128,7 @@ DemoReport RunDemo(const DemoOptions& options) {
   synth.validation_sensors = false;
   synth.seed = options.seed;
   synth.video_rate_hz = options.video_rate_hz;
+  synth.calibration_still_s = 1.0;  // every wearer's T-pose routine: the IMU calibration's input
   Progress::Message("demo", StrCat("synthesising ", options.people, " wearers + ",
                                    options.bystanders, " bystanders, ", options.seconds, " s of ",
                                    options.motion, " at ", options.image_width, "x",
@@ -159,13 +160,19 @@ DemoReport RunDemo(const DemoOptions& options) {
       ReadCameraTrajectory(report.work_folder + "/camera/camera_trajectory.json");
   std::vector<Result> sop, sip;
   std::vector<InertialStageOutput> sop_outputs;
-  InertialStageOptions sop_options = config.inertial;
-  sop_options.calibration_source = CalibrationSource::kCaptureReference;
-  sop_options.sip.mode = SipMode::kSop;
-  for (const CapturePerson& p : capture.persons) {
-    sop_outputs.push_back(RunInertialStage(capture, p.id, sop_options, true));
+  // SOP on the pipeline's own calibration (the declared routine + the headings it found from the
+  // video, heading.json): nothing here reads the reference before the evaluation.
+  const std::vector<PersonHeadingEstimate> headings = ParseHeadingJson(
+      ReadFileText(report.work_folder + "/heading.json"), report.work_folder + "/heading.json");
+  for (size_t p = 0; p < capture.persons.size(); ++p) {
+    InertialStageOptions sop_options = config.inertial;
+    sop_options.sip.mode = SipMode::kSop;
+    sop_options.calibration_source = CalibrationSource::kDeclared;
+    ApplyHeadingEstimate(capture, static_cast<int>(p), headings.at(p), &sop_options.calibration);
+    const CapturePerson& person = capture.persons[p];
+    sop_outputs.push_back(RunInertialStage(capture, person.id, sop_options, true));
     sop.push_back(sop_outputs.back().result);
-    sip.push_back(ReadResult(RunSipResultPath(report.work_folder, p.id)));
+    sip.push_back(ReadResult(RunSipResultPath(report.work_folder, person.id)));
   }
   // Video-only fitting: the fusion without its IMU terms, from VideoOnlyStart, on the same
   // camera and association (the association itself used SIP: docs/fusion.md).

@@ -386,8 +386,12 @@ bool ParseCalibrationPose(const std::string& spec, ImuCalibrationOptions* option
     options->pose = ReferencePoseKind::kAPose;
     return true;
   }
+  if (spec == "npose" || spec == "n-pose") {
+    options->pose = ReferencePoseKind::kNPose;
+    return true;
+  }
   if (spec.size() < 4 || spec.substr(spec.size() - 4) != ".npy") {
-    *problem = StrCat("'", spec, "' must be tpose, apose or a .npy file of 72 values");
+    *problem = StrCat("'", spec, "' must be tpose, apose, npose or a .npy file of 72 values");
     return false;
   }
   std::vector<double> values;

@@ -147,7 +147,8 @@ void BindConfig(Binder& b, RunConfig& c) {
          "apriltag, colmap, given, reference");
   b.Field("trajectory", c.trajectory, "camera = given: camera_trajectory.json (relative to the capture)");
   b.Field("calibration", c.calibration,
-          "IMU calibration: auto (reference motion if the capture has one, else declared), reference, declared");
+          "IMU calibration: declared (capture.json persons[i].calibration, else inertial.calibration), "
+          "reference (the ground truth's motion: an upper bound, never a result); auto = declared");
   b.Section("camera_stage", [&](Binder& s) {
     s.Section("detector", [&](Binder& d) {
       AprilTagDetectorOptions& o = c.camera_stage.detector;
@@ -256,6 +257,19 @@ void BindConfig(Binder& b, RunConfig& c) {
       d.Field("continuity_ratio", o.continuity_ratio, "2D continuity: other detections this much further");
       d.Field("continuity_min_keypoints", o.continuity_min_keypoints, "2D continuity: keypoints compared");
     });
+  });
+  b.Section("heading", [&](Binder& s) {
+    HeadingStageOptions& o = c.heading;
+    s.Field("min_tracklet_frames", o.min_tracklet_frames, "shorter tracklets are no candidates for a wearer");
+    s.Field("join_cost_ratio", o.join_cost_ratio, "further tracklets join when they fit this well");
+    s.Field("grid_steps", o.fit.grid_steps, "grid over each angle before refinement");
+    s.Field("grid_max_frames", o.fit.grid_max_frames, "frames the grid evaluates");
+    s.Field("robust_scale_deg", o.fit.robust_scale_deg, "Cauchy scale of the limb direction residual (deg)");
+    s.Field("prior_weight", o.fit.prior_weight, "weight of the anatomical yaw prior per frame");
+    s.Field("min_confidence", o.fit.min_confidence, "keypoints usable above this confidence");
+    s.Field("min_limb_px", o.fit.min_limb_px, "shorter detected limbs are no evidence (px)");
+    s.Field("warn_rms_deg", o.warn_rms_deg, "warn above this limb residual RMS (deg)");
+    s.Field("warn_spread_deg", o.warn_spread_deg, "shared: warn when single-sensor fits disagree by more (deg)");
   });
   b.Section("time_offset", [&](Binder& s) {
     TimeOffsetOptions& o = c.time_offset;
@@ -373,6 +387,71 @@ nlohmann::json ReadJsonOrEmpty(const std::string& path) {
 }
 
 // BodySequence from a SIP result's 60 Hz arrays.
+// The heading stage and each person's inertial options (pipeline/heading_stage.h).
+struct HeadingStageRun {
+  std::vector<InertialStageOptions> inertial;  // per capture person
+  std::vector<PersonHeadingEstimate> estimates;
+  std::string fingerprint, brief;
+  bool reused = false;
+};
+
+HeadingStageRun RunHeadingStage(const Capture& capture, const RunConfig& config,
+                                const nlohmann::json& config_json,
+                                const CameraTrajectoryFile& trajectory, const std::string& camera_fp,
+                                const std::string& path, const nlohmann::json& stages, bool quiet) {
+  HeadingStageRun run;
+  const bool use_reference = config.calibration == "reference";
+  const std::vector<int> persons = use_reference ? std::vector<int>() : PersonsWithVideoHeading(capture);
+  if (!persons.empty()) {
+    if (ResolveCameraLink(config.fusion.link, trajectory) != CameraLink::kWorld) {
+      throw InputError(capture.ManifestPath(), "key 'persons[", persons[0], "].calibration.heading': \"",
+                       capture.persons[persons[0]].calibration->heading, "\" needs a camera trajectory in ",
+                       "F^G (gravity along y: fusion.link = world); this one is ", trajectory.method,
+                       " (link ", CameraLinkName(ResolveCameraLink(config.fusion.link, trajectory)),
+                       "): give a trajectory in F^G or declare aligned:, forward: or given:");
+    }
+    Fingerprint fp;
+    fp.Add("heading");
+    fp.Add(config_json["heading"].dump());
+    fp.Add(config_json["associate"]["tracklets"].dump());
+    fp.Add(camera_fp);
+    AddCaptureBasics(capture, &fp);
+    fp.Add(nlohmann::json(capture.video_time_offset_s).dump());
+    for (int p : persons) fp.AddFile(capture.Resolve(capture.persons[p].imu));
+    fp.AddFile(capture.Resolve(capture.detections->folder));
+    run.fingerprint = fp.Hex();
+    std::error_code ec;
+    run.reused = stages.contains("heading") && stages["heading"] == run.fingerprint && fs::exists(path, ec);
+    if (run.reused) {
+      run.estimates = ParseHeadingJson(ReadFileText(path), path);
+    } else {
+      const std::vector<FrameDetections> frames = ReadCaptureDetections(capture);
+      run.estimates = EstimateVideoHeadings(capture, persons, trajectory, frames,
+                                            config.associate.tracklets, config.heading, quiet);
+      WriteTextAtomically(path, FormatHeadingJson(run.estimates));
+    }
+    for (const PersonHeadingEstimate& e : run.estimates) run.brief += (run.brief.empty() ? "" : "; ") + e.BriefReport();
+  }
+  for (size_t p = 0; p < capture.persons.size(); ++p) {
+    InertialStageOptions o = config.inertial;
+    o.calibration_source = use_reference ? CalibrationSource::kCaptureReference : CalibrationSource::kDeclared;
+    const auto it = std::find(persons.begin(), persons.end(), static_cast<int>(p));
+    if (it != persons.end()) {
+      ApplyHeadingEstimate(capture, static_cast<int>(p), run.estimates[it - persons.begin()], &o.calibration);
+    } else if (!use_reference && capture.persons[p].calibration) {
+      ApplyDeclaredCalibration(capture, static_cast<int>(p), &o.calibration);
+    } else if (!use_reference && o.calibration.heading == HeadingSource::kGiven &&
+               o.calibration.given_global_from_inertial.empty()) {
+      throw InputError(capture.ManifestPath(), "key 'persons[", p, "]': no calibration declared: add ",
+                       "\"calibration\": {\"pose\": \"tpose\", \"start_s\": …, \"duration_s\": …, ",
+                       "\"heading\": \"video\"} (docs/capture-format.md, \"Calibration\"), or declare it ",
+                       "in the run configuration (inertial.calibration)");
+    }
+    run.inertial.push_back(o);
+  }
+  return run;
+}
+
 BodySequence StateFromResult(const Result& r) {
   const int M = r.num_frames_60Hz();
   BodySequence s(M);
@@ -443,6 +522,7 @@ bool RunConfig::Check(std::string* problem) const {
   }
   if (!inertial.Check(&sub)) return fail("inertial." + sub);
   if (!associate.Check(&sub)) return fail("associate." + sub);
+  if (!heading.Check(&sub)) return fail("heading." + sub);
   if (!time_offset.Check(&sub)) return fail("time_offset." + sub);
   if (!fusion.Check(&sub)) return fail("fusion." + sub);
   return true;
@@ -629,18 +709,25 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
     stage_done("time-offset", "", false, t, offset.combined.BriefReport());
   }
 
-  // ---- SIP per person.
-  const bool use_reference =
-      config.calibration == "reference" || (config.calibration == "auto" && !capture.reference.empty());
-  InertialStageOptions inertial = config.inertial;
-  inertial.calibration_source = use_reference ? CalibrationSource::kCaptureReference : CalibrationSource::kDeclared;
-  if (!use_reference && inertial.calibration.heading == HeadingSource::kGiven &&
-      inertial.calibration.given_global_from_inertial.empty()) {
-    throw InputError(capture.ManifestPath(),
-                     "has no reference motion to calibrate the IMUs from: run `vipcap sip` with a "
-                     "declared calibration (--calib-pose, --heading) to check it, then give the "
-                     "same declaration here (calibration = declared)");
+  // ---- Headings from the video (capture.json calibration heading "video" / "shared").
+  const bool use_reference = config.calibration == "reference";
+  std::vector<InertialStageOptions> inertial_of;
+  std::string heading_fp;
+  {
+    const auto t = std::chrono::steady_clock::now();
+    HeadingStageRun h = RunHeadingStage(capture, config, config_json, trajectory, camera_fp,
+                                        (out / "heading.json").string(), stages, options.quiet);
+    inertial_of = std::move(h.inertial);
+    heading_fp = h.fingerprint;
+    if (!h.estimates.empty()) {
+      report_json["heading"] = nlohmann::json::parse(FormatHeadingJson(h.estimates));
+      stage_done("heading", heading_fp, h.reused, t, h.brief);
+    }
   }
+  report_json["calibration"] = use_reference
+      ? "reference (ground truth's motion: an upper bound, not an estimate)" : "declared";
+
+  // ---- SIP per person.
   fs::create_directories(out / "sip");
   std::vector<InertialStageOutput> sip(capture.persons.size());
   std::string sip_fp_all;
@@ -652,6 +739,7 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
     fp.Add(name);
     fp.Add(config_json["inertial"].dump());
     fp.Add(config_json["calibration"].dump());
+    fp.Add(heading_fp);
     if (config.inertial.prior != "default") fp.AddFile(config.inertial.prior);  // its content
     AddCaptureBasics(capture, &fp);
     // The video frames' IMU times: an estimated offset depends on time_offset's options, and
@@ -665,12 +753,12 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
     if (reuse) {
       const Result r = ReadResult(path);
       BodySequence state = StateFromResult(r);
-      sip[p] = RunInertialStage(capture, capture.persons[p].id, inertial, true, &state);
+      sip[p] = RunInertialStage(capture, capture.persons[p].id, inertial_of[p], true, &state);
     } else {
-      sip[p] = RunInertialStage(capture, capture.persons[p].id, inertial, options.quiet);
+      sip[p] = RunInertialStage(capture, capture.persons[p].id, inertial_of[p], options.quiet);
       WriteResult(path, sip[p].result);
     }
-    report_json["sip"][capture.persons[p].id] = nlohmann::json::parse(FormatStageSummaryJson(sip[p], inertial.sip));
+    report_json["sip"][capture.persons[p].id] = nlohmann::json::parse(FormatStageSummaryJson(sip[p], inertial_of[p].sip));
     stage_done(name, sip_fp, reuse, t, sip[p].summary.BriefReport());
   }
 

@@ -25,6 +25,7 @@
 #include "pipeline/associate_stage.h"
 #include "pipeline/camera_stage.h"
 #include "pipeline/fusion_stage.h"
+#include "pipeline/heading_stage.h"
 #include "pipeline/inertial_stage.h"
 
 namespace vipcap {
@@ -42,10 +43,13 @@ bool ParseRunCameraSource(const std::string& name, RunCameraSource* source);
 struct RunConfig {
   RunCameraSource camera = RunCameraSource::kAprilTag;  // camera source
   std::string trajectory;             // kGiven: camera_trajectory.json (relative to the capture)
-  std::string calibration = "auto";   // "auto" (reference when the capture has one, else
-                                      // declared), "reference" or "declared"
+  // "declared" (default; "auto" is the same): each person's capture.json calibration, else
+  // inertial.calibration as configured. "reference": the capture's reference motion — reads
+  // the ground truth, an upper bound for experiments, never a result (labelled in report.json).
+  std::string calibration = "declared";
   CameraStageOptions camera_stage;    // detector, board pose, COLMAP
   InertialStageOptions inertial;      // calibration, SIP
+  HeadingStageOptions heading;        // capture.json heading "video" / "shared"
   AssociateStageOptions associate;    // tracklets, association
   TimeOffsetOptions time_offset;      // capture.json "video_time_offset_s": "estimate"
   FusionStageOptions fusion;          // the joint stage

@@ -25,12 +25,17 @@ TEST(RunCommandTest, AprilTagPipelineOnSynthCapture) {
             0)
       << out;
   const std::string work = tmp.File("work");
-  ASSERT_EQ(RunCommand(vipcap + " run " + capture + " --out " + work + " --overlay --quiet", &out), 0)
+  // vipcap synth's boards are in F^G (docs/synthesis.md): the trajectory is in the IMU world, as
+  // the headings from the video (capture.json calibration "video") need.
+  testing::WriteFileBytes(tmp.File("run.json"), R"({"fusion": {"link": "world"}})");
+  ASSERT_EQ(RunCommand(vipcap + " run " + capture + " --out " + work + " --config " +
+                           tmp.File("run.json") + " --overlay --quiet", &out),
+            0)
       << out;
   EXPECT_EQ(out.find("[run]"), std::string::npos) << out;  // --quiet
   EXPECT_GT(std::filesystem::file_size(work + "/overlay/overlay.avi"), 1000u);
   EXPECT_GT(std::filesystem::file_size(work + "/overlay/residuals.png"), 1000u);
-  testing::ExpectContains(out, {"camera: ", "sip:person0", "sip:person1", "associate: ", "fusion: ",
+  testing::ExpectContains(out, {"camera: ", "heading: ", "sip:person0", "sip:person1", "associate: ", "fusion: ",
                                 "result.npz"});
   for (const char* f : {"config.json", "stages.json", "camera/camera_trajectory.json", "sip/person0.npz",
                         "sip/person1.npz", "association.json", "result.npz", "report.json"}) {
@@ -38,13 +43,16 @@ TEST(RunCommandTest, AprilTagPipelineOnSynthCapture) {
   }
   const Result r = ReadResult(work + "/result.npz");
   EXPECT_EQ(r.num_persons(), 2);
-  EXPECT_EQ(r.num_frames(), 15);
+  EXPECT_EQ(r.num_frames(), 35);  // 2 s of calibration routine + 1.5 s of motion at 10 Hz
   // The capture folder as the work folder: refused, nothing written.
   EXPECT_NE(RunCommand(vipcap + " run " + capture + " --out " + capture + " --quiet", &out), 0);
   testing::ExpectContains(out, {"is the capture folder"});
   EXPECT_FALSE(std::filesystem::exists(capture + "/stages.json"));
   // Again: every stage reused.
-  ASSERT_EQ(RunCommand(vipcap + " run " + capture + " --out " + work + " --quiet", &out), 0) << out;
+  ASSERT_EQ(RunCommand(vipcap + " run " + capture + " --out " + work + " --config " +
+                           tmp.File("run.json") + " --quiet", &out),
+            0)
+      << out;
   testing::ExpectContains(out, {"camera (reused)", "associate (reused)", "fusion (reused)"});
 }
 

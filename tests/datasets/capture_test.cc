@@ -38,6 +38,7 @@ const char* kDocExample = R"({
       "body_model": "builtin",
       "height_m": 1.68,
       "imu": "imu/p0.csv",
+      "calibration": {"pose": "tpose", "start_s": 0.5, "duration_s": 1.0, "heading": "video"},
       "sensors": [
         {"name": "head",        "site": "imu_head",        "bone": "head",        "role": "tracking"},
         {"name": "back",        "site": "imu_back",        "bone": "pelvis",      "role": "tracking"},
@@ -90,6 +91,11 @@ TEST(Capture, ReadsTheDocumentedExample) {
   EXPECT_TRUE(p.betas.empty());
   ASSERT_TRUE(p.height_m.has_value());
   EXPECT_EQ(*p.height_m, 1.68);
+  ASSERT_TRUE(p.calibration.has_value());
+  EXPECT_EQ(p.calibration->pose, "tpose");
+  EXPECT_EQ(p.calibration->start_s, 0.5);
+  EXPECT_EQ(p.calibration->duration_s, 1.0);
+  EXPECT_EQ(p.calibration->heading, "video");
   ASSERT_EQ(p.sensors.size(), 7u);
   EXPECT_EQ(p.sensors[2].name, "left_wrist");
   EXPECT_EQ(p.sensors[2].site, landmarks::kLeftWristImu);
@@ -276,6 +282,41 @@ TEST(CaptureMalformed, WrongTypes) {
                  {"'persons[0].height_m' must be a number"});
   ExpectContains(ManifestError(Example(R"("persons": [)", R"("persons": {"a": [)")),
                  {"capture.json"});  // invalid JSON now: still names the file
+}
+
+TEST(CaptureMalformed, CalibrationDeclaration) {
+  const std::string cal = R"("pose": "tpose", "start_s": 0.5, "duration_s": 1.0, "heading": "video")";
+  auto with = [&](const std::string& replacement) {
+    return ManifestError(Example(cal, replacement));
+  };
+  ExpectContains(with(R"("pose": "kpose", "start_s": 0.5)"),
+                 {"capture.json", "'persons[0].calibration.pose'", "'kpose'", "npose"});
+  ExpectContains(with(R"("pose": "tpose")"), {"missing key 'persons[0].calibration.start_s'"});
+  ExpectContains(with(R"("pose": "tpose", "start_s": 0.5, "duration_s": 0)"),
+                 {"'persons[0].calibration.duration_s'", "must be > 0"});
+  ExpectContains(with(R"("pose": "tpose", "start_s": 0.5, "heading": "magnetic")"),
+                 {"'persons[0].calibration.heading'", "'magnetic'", "shared"});
+  ExpectContains(with(R"("pose": "tpose", "start_s": 0.5, "heading": "aligned:")"),
+                 {"'persons[0].calibration.heading'"});
+  ExpectContains(with(R"("pose": "tpose", "start_s": 0.5, "held": 1)"),
+                 {"unknown key 'persons[0].calibration.held'"});
+  ExpectContains(with(R"("pose": "calib/pose.npy", "start_s": 0.5)"),
+                 {"'persons[0].calibration.pose'", "calib/pose.npy"});  // the file is missing
+}
+
+TEST(Capture, CalibrationHeadingDefaultsToTheVideo) {
+  TempDir dir;
+  MakeCaptureFiles(dir.path());
+  WriteFileBytes(dir.File("capture.json"),
+                 Example(R"(, "heading": "video")", ""));
+  const Capture c = ReadCapture(dir.path());
+  ASSERT_TRUE(c.persons[0].calibration);
+  EXPECT_EQ(c.persons[0].calibration->heading, "video");
+  // A shared declaration survives a write/read round trip.
+  Capture shared = c;
+  shared.persons[0].calibration->heading = "shared";
+  WriteCaptureManifest(shared);
+  EXPECT_EQ(ReadCapture(dir.path()).persons[0].calibration->heading, "shared");
 }
 
 TEST(CaptureMalformed, UnknownKeysAndValues) {

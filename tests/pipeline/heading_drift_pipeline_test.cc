@@ -72,6 +72,8 @@ TEST(HeadingDriftPipeline, RecoversTheDriftOfObservedSensors) {
   const Result truth = ReadResult(reference_path);
 
   RunConfig config;
+
+  config.calibration = "reference";  // a controlled input here (the upper bound): this test is about later stages
   config.camera = RunCameraSource::kReference;
   config.fusion.fusion.estimate_uncertainty = false;
   RunOptions options;

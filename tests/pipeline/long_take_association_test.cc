@@ -31,6 +31,8 @@ TEST(LongTakeAssociation, DriftingWearerKeepsItsTracklet) {
   WriteSynthCapture(SynthesizeCapture(o), folder);
 
   RunConfig config;
+
+  config.calibration = "reference";  // a controlled input here (the upper bound): this test is about later stages
   config.camera = RunCameraSource::kReference;
   config.fusion.fusion.estimate_uncertainty = false;
   config.fusion.estimate_shape = false;

@@ -93,6 +93,7 @@ TEST_F(RunPipelineTest, FusionBeatsSipAndResumes) {
   const std::string out = tmp.File("work");
   const std::string reference = *folder_ + "/reference/result.npz";
   RunConfig config;
+  config.calibration = "reference";  // a controlled input here (the upper bound): this test is about later stages
   config.camera = RunCameraSource::kReference;
   RunOptions options;
   options.out = out;
@@ -174,6 +175,7 @@ TEST_F(RunPipelineTest, OnePriorForSipAndFusion) {
   const std::string prior_path = tmp.File("prior.json");
   WritePosePrior(prior_path, prior);
   RunConfig config;
+  config.calibration = "reference";  // a controlled input here (the upper bound): this test is about later stages
   config.camera = RunCameraSource::kReference;
   config.fusion.fusion.estimate_uncertainty = false;
   RunOptions options;
@@ -233,6 +235,7 @@ TEST_F(RunPipelineTest, HandWrittenManifestFollowingTheDocsRuns) {
 )"));
   TempDir tmp;
   RunConfig config;
+  config.calibration = "reference";  // a controlled input here (the upper bound): this test is about later stages
   config.camera = RunCameraSource::kReference;
   RunOptions options;
   options.out = tmp.File("work");
@@ -262,6 +265,7 @@ TEST_F(RunPipelineTest, VideoOnlyFittingIsTheBaseline) {
   TempDir tmp;
   const std::string reference = *folder_ + "/reference/result.npz";
   RunConfig config;
+  config.calibration = "reference";  // a controlled input here (the upper bound): this test is about later stages
   config.camera = RunCameraSource::kReference;
   RunOptions options;
   options.out = tmp.File("work");
@@ -301,6 +305,7 @@ TEST_F(RunPipelineTest, VideoOnlyFittingIsTheBaseline) {
 TEST_F(RunPipelineTest, BandedSolverMatchesCeres) {
   TempDir tmp;
   RunConfig config;
+  config.calibration = "reference";  // a controlled input here (the upper bound): this test is about later stages
   config.camera = RunCameraSource::kReference;
   config.fusion.fusion.estimate_uncertainty = false;
   // First the links without heading drift (default on; tested on its own below): with the rigid
@@ -421,7 +426,7 @@ TEST(RunTimeOffsetTest, PeriodicWalkNeedsANarrowerSearch) {
   EXPECT_NE(wide.combined.reason.find("ambiguous"), std::string::npos) << wide.combined.reason;
 
   const RunConfig config = RunConfigFromJson(
-      nlohmann::json::parse(R"({"time_offset": {"search_min_s": 0.0, "search_max_s": 0.6}})"),
+      nlohmann::json::parse(R"({"calibration": "reference", "time_offset": {"search_min_s": 0.0, "search_max_s": 0.6}})"),
       "run.json");
   EXPECT_EQ(config.time_offset.search_min_s, 0.0);
   EXPECT_EQ(config.time_offset.search_max_s, 0.6);
@@ -435,6 +440,7 @@ TEST(RunTimeOffsetTest, PeriodicWalkNeedsANarrowerSearch) {
   capture.video_time_offset_s = 0.0;
   WriteCaptureManifest(capture);
   RunConfig defaults;
+  defaults.calibration = "reference";  // a controlled input here: this test is about the offset
   defaults.camera = RunCameraSource::kReference;
   RunOptions options;
   options.out = tmp.File("work");
@@ -481,6 +487,7 @@ TEST(RunTimeOffsetTest, NoUsableMotionIsAClearError) {
     fs::remove(e.path());
   }
   RunConfig config;
+  config.calibration = "reference";  // a controlled input here (the upper bound): this test is about later stages
   config.camera = RunCameraSource::kReference;
   RunOptions options;
   options.out = tmp.File("work");
@@ -492,6 +499,7 @@ TEST(RunTimeOffsetTest, NoUsableMotionIsAClearError) {
 
 TEST(RunConfigTest, RoundTripsAndRejectsUnknownKeys) {
   RunConfig c;
+  c.calibration = "reference";  // a controlled input here (the upper bound): this test is about later stages
   c.fusion.fusion.reprojection_sigma_px = 7.5;
   c.camera = RunCameraSource::kColmap;
   c.inertial.sip.mode = SipMode::kSop;

@@ -76,6 +76,8 @@ TEST(ShapeEstimationPipeline, CaptureWithoutBetasGetsEstimatedBetas) {
   WriteTextAtomically(folder + "/capture.json", manifest.dump(2) + "\n");
 
   RunConfig config;
+
+  config.calibration = "reference";  // a controlled input here (the upper bound): this test is about later stages
   config.camera = RunCameraSource::kReference;
   RunOptions options;
   options.out = dir.File("work");

@@ -46,6 +46,8 @@ TEST(SurfaceKeypointsPipeline, FootPointsImproveTheFit) {
   const std::string reference = folder + "/reference/result.npz";
 
   RunConfig config;
+
+  config.calibration = "reference";  // a controlled input here (the upper bound): this test is about later stages
   config.camera = RunCameraSource::kReference;
   RunOptions options;
   options.quiet = true;

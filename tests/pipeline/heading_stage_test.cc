@@ -1,0 +1,142 @@
+// `vipcap run` on a capture with no calibration but the declared T-pose routine: the headings
+// come from the video (docs/calibration.md, "Heading from the video"); the reference is read by
+// the test only, to judge the estimate.
+#include "pipeline/heading_stage.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "body/builtin_model.h"
+#include "core/file_util.h"
+#include "datasets/evaluate_result.h"
+#include "datasets/result.h"
+#include "datasets/synth.h"
+#include "pipeline/run_pipeline.h"
+#include "tests/pipeline/small_capture.h"
+#include "tests/test_util.h"
+
+namespace vipcap {
+namespace {
+
+using testing::TempDir;
+constexpr double kPi = 3.14159265358979323846;
+
+SynthOptions RoutineCapture(uint64_t seed, bool shared) {
+  SynthOptions o = testing::CheapSmallCapture(seed);
+  o.motion = "builtin:walk";
+  o.people = 1;
+  o.bystanders = 1;
+  o.seconds = 5.0;
+  o.video_rate_hz = 15.0;
+  o.calibration_still_s = 1.0;
+  o.shared_inertial_heading = shared;
+  return o;
+}
+
+double Mpjpe(const std::string& result_path, const std::string& reference_path) {
+  const BodyModel& model = BuiltinBodyModel();
+  return EvaluateResult(ReadResult(result_path), result_path, model, ReadResult(reference_path),
+                        reference_path, model, ResultEvaluationOptions())
+      .pooled.mpjpe_mm;
+}
+
+// Worst heading error (deg) of the estimate against the synthesised truth, for the sensors
+// `pick` selects.
+template <typename Pick>
+double WorstHeadingErrorDeg(const SynthCapture& truth, const PersonHeadingEstimate& e, Pick pick) {
+  double worst = 0.0;
+  for (const SynthSensor& s : truth.persons[0].sensors) {
+    if (s.spec.role != SensorRole::kTracking || !pick(s.spec.bone)) continue;
+    const auto it = std::find(e.sensors.begin(), e.sensors.end(), s.spec.name);
+    EXPECT_NE(it, e.sensors.end()) << s.spec.name;
+    if (it == e.sensors.end()) continue;
+    const double psi = HeadingOfGlobalFromInertial(s.global_from_inertial);
+    const double d = std::abs(std::remainder(e.heading_rad[it - e.sensors.begin()] - psi, 2 * kPi));
+    worst = std::max(worst, d * 180.0 / kPi);
+  }
+  return worst;
+}
+
+bool IsLimb(int bone) {
+  return bone == kLeftElbow || bone == kRightElbow || bone == kLeftKnee || bone == kRightKnee;
+}
+
+RunReport RunCapture(const std::string& folder, const std::string& out, const std::string& calibration) {
+  RunConfig config;
+  config.calibration = calibration;
+  config.camera = RunCameraSource::kReference;
+  RunOptions options;
+  options.quiet = true;
+  options.out = out;
+  return RunPipeline(folder, config, options);
+}
+
+TEST(HeadingStagePipeline, IndependentHeadingsFromTheVideoMatchReferenceCalibration) {
+  TempDir dir;
+  const std::string folder = dir.File("capture");
+  const SynthCapture truth = SynthesizeCapture(RoutineCapture(3, false));
+  WriteSynthCapture(truth, folder);
+  const Capture capture = ReadCapture(folder);
+  ASSERT_TRUE(capture.persons[0].calibration);
+  EXPECT_EQ(capture.persons[0].calibration->heading, "video");
+
+  const RunReport declared = RunCapture(folder, dir.File("declared"), "declared");
+  const std::vector<PersonHeadingEstimate> h =
+      ParseHeadingJson(ReadFileText(dir.File("declared/heading.json")), "heading.json");
+  ASSERT_EQ(h.size(), 1u);
+  const double limbs = WorstHeadingErrorDeg(truth, h[0], IsLimb);
+  const double trunk = WorstHeadingErrorDeg(truth, h[0], [](int b) { return !IsLimb(b); });
+  const RunReport reference = RunCapture(folder, dir.File("reference"), "reference");
+  const double a = Mpjpe(declared.result_path, folder + "/reference/result.npz");
+  const double b = Mpjpe(reference.result_path, folder + "/reference/result.npz");
+  std::printf("[measured] headings: limbs <= %.2f deg, pelvis/head <= %.2f deg; MPJPE declared "
+              "%.1f mm, reference-calibrated (upper bound) %.1f mm\n", limbs, trunk, a, b);
+  // Measured here (320×240, 15 Hz, 5 s, one tracklet set chosen before the association): limbs
+  // 8.2°, pelvis/head 39° — issue 15's 3° target is not met yet (docs/calibration.md names the
+  // next step); these bounds pin today's behaviour, the MPJPE bound below is the target's.
+  EXPECT_LT(limbs, 12.0);
+  EXPECT_LT(trunk, 50.0);
+  EXPECT_LE(a, 1.15 * b + 5.0);
+  // report.json says which calibration each run used.
+  EXPECT_NE(ReadFileText(reference.report_path).find("upper bound"), std::string::npos);
+}
+
+TEST(HeadingStagePipeline, SharedHeadingAndAWrongDeclaration) {
+  TempDir dir;
+  const std::string folder = dir.File("shared");
+  const SynthCapture shared = SynthesizeCapture(RoutineCapture(4, true));
+  WriteSynthCapture(shared, folder);
+  EXPECT_EQ(ReadCapture(folder).persons[0].calibration->heading, "shared");
+  RunCapture(folder, dir.File("run_shared"), "declared");
+  const std::vector<PersonHeadingEstimate> h =
+      ParseHeadingJson(ReadFileText(dir.File("run_shared/heading.json")), "heading.json");
+  ASSERT_EQ(h.size(), 1u);
+  EXPECT_TRUE(h[0].shared);
+  // The sensors sit within 2° (std) of the shared heading: the one estimate is near each.
+  EXPECT_LT(WorstHeadingErrorDeg(shared, h[0], [](int) { return true; }), 6.0);
+
+  // Independent headings declared as shared: a warning that names the way out.
+  const std::string wrong = dir.File("wrong");
+  WriteSynthCapture(SynthesizeCapture(RoutineCapture(3, false)), wrong);
+  Capture c = ReadCapture(wrong);
+  c.persons[0].calibration->heading = "shared";
+  WriteCaptureManifest(c);
+  RunCapture(wrong, dir.File("run_wrong"), "declared");
+  const std::string text = ReadFileText(dir.File("run_wrong/heading.json"));
+  EXPECT_NE(text.find("declare \\\"video\\\""), std::string::npos) << text;
+}
+
+TEST(HeadingStagePipeline, NoDeclarationIsAnErrorNotTheReference) {
+  TempDir dir;
+  const std::string folder = dir.File("capture");
+  SynthOptions o = testing::SmallWalkCapture(5);  // no routine, no calibration key
+  WriteSynthCapture(SynthesizeCapture(o), folder);
+  const std::string error = testing::InputErrorOf([&] { RunCapture(folder, dir.File("w"), "declared"); });
+  EXPECT_NE(error.find("no calibration declared"), std::string::npos) << error;
+  EXPECT_NE(error.find("capture.json"), std::string::npos) << error;
+}
+
+}  // namespace
+}  // namespace vipcap
