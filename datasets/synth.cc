@@ -603,7 +603,6 @@ SynthCapture SynthesizeCapture(const SynthOptions& options) {
     throw InputError(options.motion, "motion too short: ", length, " s gives ", M,
                      " IMU samples at ", rate, " Hz (need ≥ 3)");
   }
-  cap.duration_s = (M - 1) / rate;
 
   // Wearers: betas, motions, placement.
   for (int p = 0; p < P; ++p) {

@@ -99,10 +99,11 @@ class Problem {
   }
 
   // Yaw of the bone's forward axis (its z) about gravity, per frame (NaN where invalid).
-  std::vector<double> Yaws(int s, double psi, double phi) const {
+  // Only the frames `use` marks (all without it): the grid stage evaluates a subset.
+  std::vector<double> Yaws(int s, double psi, double phi, const std::vector<bool>* use) const {
     std::vector<double> yaw(frames_.size(), std::numeric_limits<double>::quiet_NaN());
     for (size_t f = 0; f < frames_.size(); ++f) {
-      if (!sensors_[s].valid[f]) continue;
+      if (!sensors_[s].valid[f] || (use && !(*use)[f])) continue;
       const Eigen::Vector3d z = BoneInWorld(s, static_cast<int>(f), psi, phi).col(2);
       if (std::hypot(z.x(), z.z()) > 0.2) yaw[f] = std::atan2(z.x(), z.z());
     }
@@ -113,7 +114,7 @@ class Problem {
                    const std::vector<bool>* use) const {
     const double sigma = sensors_[s].yaw_prior_deg * kDegree;
     if (s == root_ || root_ < 0 || !(sigma > 0.0) || o_.prior_weight <= 0.0) return 0.0;
-    const std::vector<double> yaw = Yaws(s, psi, phi);
+    const std::vector<double> yaw = Yaws(s, psi, phi, use);
     double cost = 0.0;
     for (size_t f = 0; f < yaw.size(); ++f) {
       if ((use && !(*use)[f]) || std::isnan(yaw[f]) || std::isnan(root_yaw[f])) continue;
@@ -127,13 +128,13 @@ class Problem {
     return DataCost(s, psi, phi, use) + PriorCost(s, psi, phi, root_yaw, use);
   }
 
-  std::vector<double> RootYaws(const Angles& a) const {
+  std::vector<double> RootYaws(const Angles& a, const std::vector<bool>* use) const {
     if (root_ < 0) return std::vector<double>(frames_.size(), std::numeric_limits<double>::quiet_NaN());
-    return Yaws(root_, a.psi[root_], a.phi);
+    return Yaws(root_, a.psi[root_], a.phi, use);
   }
 
   double Total(const Angles& a, const std::vector<bool>* use) const {
-    const std::vector<double> root_yaw = RootYaws(a);
+    const std::vector<double> root_yaw = RootYaws(a, use);
     double cost = 0.0;
     for (int s = 0; s < num_sensors(); ++s) cost += SensorCost(s, a.psi[s], a.phi, root_yaw, use);
     return cost;
@@ -201,7 +202,7 @@ Angles GridSearch(const Problem& problem, int root, const std::vector<bool>& use
       if (o.shared) {
         cost = problem.Total(a, &use);
       } else {
-        const std::vector<double> root_yaw = problem.RootYaws(a);
+        const std::vector<double> root_yaw = problem.RootYaws(a, &use);
         for (int s = 0; s < S; ++s) {
           if (s == root) {
             cost += problem.SensorCost(s, a.psi[s], a.phi, root_yaw, &use);
@@ -262,8 +263,8 @@ Angles Refine(const Problem& problem, Angles a, const VideoHeadingOptions& o) {
 // Gauss–Newton std of ψ_s: the cost's curvature about the optimum read as that of Σ (r/scale)²,
 // the residuals' robust spread as the noise, and the frames within correlation_time_s counted
 // as one sample.
-double HeadingStd(const Problem& problem, const Angles& a, int s, double rms_deg, int frames,
-                  double rate_hz, const VideoHeadingOptions& o) {
+double HeadingStd(const Problem& problem, const Angles& a, int s, double rms_deg, double rate_hz,
+                  const VideoHeadingOptions& o) {
   const double h = 0.5 * kDegree;
   auto total = [&](double delta) {
     Angles x = a;
@@ -277,7 +278,6 @@ double HeadingStd(const Problem& problem, const Angles& a, int s, double rms_deg
   const double noise = std::max(rms_deg * kDegree, 0.5 * kDegree);
   const double variance = 2.0 * noise * noise / (curvature * scale * scale);
   const double per_sample = std::max(1.0, o.correlation_time_s * rate_hz);
-  (void)frames;
   return std::sqrt(variance * per_sample) / kDegree;
 }
 
@@ -329,6 +329,10 @@ std::vector<HeadingLimb> HeadingLimbsOfBone(const BodyModel& model, const Eigen:
     }
   }
   return limbs;
+}
+
+bool HeadingShowsInLimbs(int bone) {
+  return bone == kLeftElbow || bone == kRightElbow || bone == kLeftKnee || bone == kRightKnee;
 }
 
 double DefaultYawPriorDeg(int bone) {
@@ -385,8 +389,7 @@ VideoHeadingResult FitVideoHeadings(const std::vector<HeadingSensor>& sensors, i
     r.rms_deg.push_back(inliers > 0 ? std::sqrt(sum2 / inliers) / kDegree : 0.0);
   }
   for (int s = 0; s < problem.num_sensors(); ++s) {
-    r.heading_std_deg.push_back(HeadingStd(problem, a, s, r.rms_deg[s], r.observations[s],
-                                           video_rate_hz, options));
+    r.heading_std_deg.push_back(HeadingStd(problem, a, s, r.rms_deg[s], video_rate_hz, options));
   }
   r.num_frames = static_cast<int>(std::count(frame_used.begin(), frame_used.end(), true));
   r.mean_cost = r.num_observations > 0 ? total / r.num_observations

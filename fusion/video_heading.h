@@ -88,6 +88,11 @@ struct VideoHeadingResult {
 // (the pelvis: the hip line), from the model's rest joints with `betas`.
 std::vector<HeadingLimb> HeadingLimbsOfBone(const BodyModel& model, const Eigen::VectorXd& betas,
                                             int bone);
+// Bones whose rotations since the pose show their sensor's heading in the limb directions: the
+// forearms (elbows) and shins (knees) swing about horizontal axes. The pelvis and the head turn
+// mostly about the vertical, where a heading does not show (the heading stage takes theirs from
+// the accelerations).
+bool HeadingShowsInLimbs(int bone);
 // The yaw prior the fit gives a bone by default: shins/thighs 30°, head/neck 40°, else none.
 double DefaultYawPriorDeg(int bone);
 

@@ -240,6 +240,14 @@ double HeadingOfGlobalFromInertial(const Eigen::Matrix3d& global_from_inertial) 
   return BestHeading(global_from_inertial.transpose() * YUpFromZUp());
 }
 
+bool SampleInertialFromSensor(const ImuSensorData& sensor, double t, Eigen::Matrix3d* rotation) {
+  return OrientationAt(sensor, t, rotation);
+}
+
+Eigen::Matrix3d MeanInertialFromSensor(const ImuSensorData& sensor, double t0, double window_s) {
+  return MeanOrientation(sensor, t0, window_s, "pose window").inertial_from_sensor;
+}
+
 const char* ReferencePoseKindName(ReferencePoseKind kind) {
   switch (kind) {
     case ReferencePoseKind::kTPose: return "t-pose";

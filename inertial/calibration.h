@@ -74,6 +74,14 @@ std::vector<Eigen::Matrix3d> GlobalFromBoneRotations(const Eigen::VectorXd& pose
 // Chordal L2 mean (Hartley et al. 2013): ProjectToSO3(Σ R_i). Requires ≥ 1 rotation.
 Eigen::Matrix3d ChordalMean(const std::vector<Eigen::Matrix3d>& rotations);
 
+// One sensor's inertial_from_sensor at time t (IMU clock): slerp between the bracketing samples;
+// false outside the recording or where a bracketing sample is masked.
+bool SampleInertialFromSensor(const ImuSensorData& sensor, double t, Eigen::Matrix3d* rotation);
+// The chordal mean of a sensor's valid inertial_from_sensor over [t0, t0 + window_s] (window 0:
+// the sample nearest t0), as the calibration pose window uses it. Error naming the sensor and
+// the window when t0 is outside the recording or no valid sample is inside.
+Eigen::Matrix3d MeanInertialFromSensor(const ImuSensorData& sensor, double t0, double window_s);
+
 // ---- Still periods ---------------------------------------------------------------------------
 
 struct StillDetectionOptions {

@@ -162,13 +162,10 @@ AssociateStageOutput AssociateDetections(const std::vector<FrameDetections>& fra
   summary.num_frames = N;
   // Detections in SMPL order. Frames without a valid camera keep theirs: the tracker links
   // through them (it works in the image alone), and they are no evidence for the costs.
-  DetectionSequence detections(N);
+  const DetectionSequence detections =
+      DetectionsInSmplOrder(frames, format, options.coco_pelvis_from_hips);
   for (int f = 0; f < N; ++f) {
     if (!camera.valid[f]) ++summary.num_invalid_camera_frames;
-    for (const PersonKeypoints& p : frames[f].people) {
-      detections[f].push_back(
-          DetectionToSmplJoints(p.keypoints, format, options.coco_pelvis_from_hips));
-    }
     summary.num_detections += static_cast<int>(frames[f].people.size());
   }
   const std::vector<Tracklet> tracklets =
@@ -572,6 +569,17 @@ AssociationCamera RotatedAssociationCamera(const AssociationCamera& camera,
   traj_from_world.topLeftCorner<3, 3>() = world_from_traj.transpose();
   for (Eigen::Matrix4d& m : out.cam_from_world) m = m * traj_from_world;
   return out;
+}
+
+DetectionSequence DetectionsInSmplOrder(const std::vector<FrameDetections>& frames,
+                                        KeypointFormat format, bool coco_pelvis_from_hips) {
+  DetectionSequence detections(frames.size());
+  for (size_t f = 0; f < frames.size(); ++f) {
+    for (const PersonKeypoints& p : frames[f].people) {
+      detections[f].push_back(DetectionToSmplJoints(p.keypoints, format, coco_pelvis_from_hips));
+    }
+  }
+  return detections;
 }
 
 AssociationCamera AssociationCameraFromTrajectory(const CameraTrajectoryFile& trajectory) {

@@ -121,6 +121,10 @@ struct AssociateStageOptions {
 DetectionKeypoints DetectionToSmplJoints(const KeypointMatrix& keypoints, KeypointFormat format,
                                          bool coco_pelvis_from_hips = true);
 
+// Every frame's detections (file order) in SMPL-joint order (DetectionToSmplJoints).
+DetectionSequence DetectionsInSmplOrder(const std::vector<FrameDetections>& frames,
+                                        KeypointFormat format, bool coco_pelvis_from_hips = true);
+
 struct WearerAssociation {
   std::string person;                           // capture.json person id
   std::vector<int> detection;                   // N: index into the frame's people, or −1

@@ -1,5 +1,6 @@
 #include "pipeline/demo.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -165,11 +166,14 @@ DemoReport RunDemo(const DemoOptions& options) {
   const std::vector<PersonHeadingEstimate> headings = ParseHeadingJson(
       ReadFileText(report.work_folder + "/heading.json"), report.work_folder + "/heading.json");
   for (size_t p = 0; p < capture.persons.size(); ++p) {
+    const CapturePerson& person = capture.persons[p];
+    const auto estimate = std::find_if(headings.begin(), headings.end(),
+                                       [&](const PersonHeadingEstimate& e) { return e.person == person.id; });
+    VIPCAP_CHECK(estimate != headings.end(), "heading.json has no estimate for ", person.id);
     InertialStageOptions sop_options = config.inertial;
     sop_options.sip.mode = SipMode::kSop;
     sop_options.calibration_source = CalibrationSource::kDeclared;
-    ApplyHeadingEstimate(capture, static_cast<int>(p), headings.at(p), &sop_options.calibration);
-    const CapturePerson& person = capture.persons[p];
+    ApplyHeadingEstimate(capture, static_cast<int>(p), *estimate, &sop_options.calibration);
     sop_outputs.push_back(RunInertialStage(capture, person.id, sop_options, true));
     sop.push_back(sop_outputs.back().result);
     sip.push_back(ReadResult(RunSipResultPath(report.work_folder, person.id)));

@@ -22,37 +22,14 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kDegree = kPi / 180.0;
 
-// Orientation of a sensor at time t (slerp between the valid samples around it).
-bool OrientationAt(const ImuSensorData& s, double t, Eigen::Quaterniond* q) {
-  const auto it = std::lower_bound(s.time_s.begin(), s.time_s.end(), t);
-  if (it == s.time_s.end()) return false;
-  const size_t hi = static_cast<size_t>(it - s.time_s.begin());
-  if (*it == t) {
-    *q = s.inertial_from_sensor[hi];
-    return s.valid[hi];
-  }
-  if (hi == 0) return false;
-  const size_t lo = hi - 1;
-  if (!s.valid[lo] || !s.valid[hi]) return false;
-  const double a = (t - s.time_s[lo]) / (s.time_s[hi] - s.time_s[lo]);
-  *q = s.inertial_from_sensor[lo].slerp(a, s.inertial_from_sensor[hi]);
-  return true;
-}
-
+// The sensor's mean orientation over the declared still pose; InputError naming capture.json.
 Eigen::Matrix3d PoseMean(const Capture& capture, int person, const ImuSensorData& s) {
   const CaptureCalibration& cal = *capture.persons[person].calibration;
-  std::vector<Eigen::Matrix3d> samples;
-  for (int i = 0; i < s.num_samples(); ++i) {
-    if (s.valid[i] && s.time_s[i] >= cal.start_s && s.time_s[i] <= cal.start_s + cal.duration_s) {
-      samples.push_back(s.inertial_from_sensor[i].toRotationMatrix());
-    }
+  try {
+    return MeanInertialFromSensor(s, cal.start_s, cal.duration_s);
+  } catch (const Error& e) {
+    throw InputError(capture.ManifestPath(), "key 'persons[", person, "].calibration': ", e.what());
   }
-  if (samples.empty()) {
-    throw InputError(capture.ManifestPath(), "key 'persons[", person, "].calibration': sensor '",
-                     s.name, "' has no valid sample in the pose window [", cal.start_s, ", ",
-                     cal.start_s + cal.duration_s, "] s");
-  }
-  return ChordalMean(samples);
 }
 
 Eigen::VectorXd DeclaredPose(const Capture& capture, int person) {
@@ -88,11 +65,10 @@ std::vector<HeadingSensor> PersonSensors(const Capture& capture, int p, int* roo
     h.bone_in_pose = pose_bones[h.bone];
     const Eigen::Matrix3d mean_t = PoseMean(capture, p, *s).transpose();
     for (int f = 0; f < N; ++f) {
-      Eigen::Quaterniond q;
-      const bool ok = OrientationAt(*s, capture.VideoFrameTime(f), &q);
+      Eigen::Matrix3d q;
+      const bool ok = SampleInertialFromSensor(*s, capture.VideoFrameTime(f), &q);
       h.valid.push_back(ok);
-      h.delta.push_back(ok ? Eigen::Matrix3d(c * q.toRotationMatrix() * mean_t * c.transpose())
-                           : Eigen::Matrix3d::Identity());
+      h.delta.push_back(ok ? Eigen::Matrix3d(c * q * mean_t * c.transpose()) : Eigen::Matrix3d::Identity());
     }
     if (h.bone == kPelvis) *root = static_cast<int>(sensors.size());
     names->push_back(cs.name);
@@ -168,10 +144,7 @@ void HeadingsFromAcceleration(const PersonInput& in, double max_std_deg, PersonH
   std::vector<int> count(grid.size(), 0);
   std::vector<int> weak;
   for (size_t s = 0; s < in.sensors.size(); ++s) {
-    const bool no_limbs = in.sensors[s].limbs.size() <= 1 && in.sensors[s].bone != kLeftKnee &&
-                          in.sensors[s].bone != kRightKnee && in.sensors[s].bone != kLeftElbow &&
-                          in.sensors[s].bone != kRightElbow;  // the pelvis' hip line, the head
-    if (no_limbs && !(e->heading_std_deg[s] < max_std_deg)) {
+    if (!HeadingShowsInLimbs(in.sensors[s].bone) && !(e->heading_std_deg[s] < max_std_deg)) {
       weak.push_back(static_cast<int>(s));
       continue;
     }
@@ -299,18 +272,14 @@ std::vector<int> PersonsWithVideoHeading(const Capture& capture) {
 std::vector<PersonHeadingEstimate> EstimateVideoHeadings(
     const Capture& capture, const std::vector<int>& persons,
     const CameraTrajectoryFile& trajectory, const std::vector<FrameDetections>& frames,
-    const TrackletOptions& tracklet_options, const HeadingStageOptions& options, bool quiet) {
+    const AssociateStageOptions& associate, const HeadingStageOptions& options, bool quiet) {
   std::string why;
   VIPCAP_CHECK(options.Check(&why), "HeadingStageOptions: ", why);
   if (persons.empty()) return {};
   const double rate = capture.video_rate_hz;
-  DetectionSequence detections(frames.size());
-  for (size_t f = 0; f < frames.size(); ++f) {
-    for (const PersonKeypoints& k : frames[f].people) {
-      detections[f].push_back(DetectionToSmplJoints(k.keypoints, capture.detections->format));
-    }
-  }
-  const std::vector<Tracklet> tracklets = BuildTracklets(detections, tracklet_options);
+  const DetectionSequence detections =
+      DetectionsInSmplOrder(frames, capture.detections->format, associate.coco_pelvis_from_hips);
+  const std::vector<Tracklet> tracklets = BuildTracklets(detections, associate.tracklets);
   std::vector<int> candidates;
   for (size_t t = 0; t < tracklets.size(); ++t) {
     if (tracklets[t].size() >= options.min_tracklet_frames) candidates.push_back(static_cast<int>(t));

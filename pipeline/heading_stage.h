@@ -5,7 +5,8 @@
 //   capture.json persons[i].calibration (pose, start_s, duration_s) + imu/<person>.csv
 //     → Q̄_s: chordal mean of each tracking sensor's orientation over the still pose
 //     → Δ_s(t_f) = C Q_s(t_f) Q̄_sᵀ Cᵀ at the video frames (slerp; masked where a side is invalid)
-//   detections → SMPL-joint order → BuildTracklets (the association's options)
+//   detections → SMPL-joint order → BuildTracklets (the association's options, so a wearer's
+//   tracklets here are the association's)
 //     → per wearer and tracklet of ≥ min_tracklet_frames frames: FitVideoHeadings
 //     → each wearer gets the tracklet it fits best (an assignment: two wearers never share one)
 //     → refit on that tracklet plus every other tracklet, not overlapping it in time, whose
@@ -24,8 +25,8 @@
 #include "datasets/openpose.h"
 #include "fusion/video_heading.h"
 #include "inertial/calibration.h"
+#include "pipeline/associate_stage.h"
 #include "pipeline/camera_trajectory_io.h"
-#include "vision/tracklets.h"
 
 namespace vipcap {
 
@@ -63,7 +64,7 @@ std::vector<int> PersonsWithVideoHeading(const Capture& capture);
 std::vector<PersonHeadingEstimate> EstimateVideoHeadings(
     const Capture& capture, const std::vector<int>& persons,
     const CameraTrajectoryFile& trajectory, const std::vector<FrameDetections>& frames,
-    const TrackletOptions& tracklet_options, const HeadingStageOptions& options, bool quiet);
+    const AssociateStageOptions& associate, const HeadingStageOptions& options, bool quiet);
 
 // The declared pose (capture.json `pose`, turned by Ry(φ)) and heading kGiven with
 // G_s = GlobalFromInertialAtHeading(ψ_s); the pose window from start_s/duration_s.

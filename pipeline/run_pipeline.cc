@@ -386,7 +386,6 @@ nlohmann::json ReadJsonOrEmpty(const std::string& path) {
   }
 }
 
-// BodySequence from a SIP result's 60 Hz arrays.
 // The heading stage and each person's inertial options (pipeline/heading_stage.h).
 struct HeadingStageRun {
   std::vector<InertialStageOptions> inertial;  // per capture person
@@ -397,8 +396,10 @@ struct HeadingStageRun {
 
 HeadingStageRun RunHeadingStage(const Capture& capture, const RunConfig& config,
                                 const nlohmann::json& config_json,
-                                const CameraTrajectoryFile& trajectory, const std::string& camera_fp,
-                                const std::string& path, const nlohmann::json& stages, bool quiet) {
+                                const CameraTrajectoryFile& trajectory,
+                                const std::vector<FrameDetections>& frames,
+                                const std::string& camera_fp, const std::string& path,
+                                const nlohmann::json& stages, bool quiet) {
   HeadingStageRun run;
   const bool use_reference = config.calibration == "reference";
   const std::vector<int> persons = use_reference ? std::vector<int>() : PersonsWithVideoHeading(capture);
@@ -425,9 +426,8 @@ HeadingStageRun RunHeadingStage(const Capture& capture, const RunConfig& config,
     if (run.reused) {
       run.estimates = ParseHeadingJson(ReadFileText(path), path);
     } else {
-      const std::vector<FrameDetections> frames = ReadCaptureDetections(capture);
       run.estimates = EstimateVideoHeadings(capture, persons, trajectory, frames,
-                                            config.associate.tracklets, config.heading, quiet);
+                                            config.associate, config.heading, quiet);
       WriteTextAtomically(path, FormatHeadingJson(run.estimates));
     }
     for (const PersonHeadingEstimate& e : run.estimates) run.brief += (run.brief.empty() ? "" : "; ") + e.BriefReport();
@@ -452,6 +452,7 @@ HeadingStageRun RunHeadingStage(const Capture& capture, const RunConfig& config,
   return run;
 }
 
+// BodySequence from a SIP result's 60 Hz arrays.
 BodySequence StateFromResult(const Result& r) {
   const int M = r.num_frames_60Hz();
   BodySequence s(M);
@@ -709,13 +710,16 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
     stage_done("time-offset", "", false, t, offset.combined.BriefReport());
   }
 
+  // The detections, read once for the heading stage and the association.
+  const std::vector<FrameDetections> frames = ReadCaptureDetections(capture);
+
   // ---- Headings from the video (capture.json calibration heading "video" / "shared").
   const bool use_reference = config.calibration == "reference";
   std::vector<InertialStageOptions> inertial_of;
   std::string heading_fp;
   {
     const auto t = std::chrono::steady_clock::now();
-    HeadingStageRun h = RunHeadingStage(capture, config, config_json, trajectory, camera_fp,
+    HeadingStageRun h = RunHeadingStage(capture, config, config_json, trajectory, frames, camera_fp,
                                         (out / "heading.json").string(), stages, options.quiet);
     inertial_of = std::move(h.inertial);
     heading_fp = h.fingerprint;
@@ -765,7 +769,6 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
   // ---- Association.
   const std::string association_path = (out / kAssociationFileName).string();
   AssociationFile association;
-  std::vector<FrameDetections> frames;
   std::string association_fp;
   {
     const auto t = std::chrono::steady_clock::now();
@@ -777,8 +780,6 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
     fp.Add(sip_fp_all);
     fp.AddFile(capture.Resolve(capture.detections->folder));
     association_fp = fp.Hex();
-    int missing = 0;
-    frames = ReadCaptureDetections(capture, &missing);
     const bool reuse = reusable("associate", association_fp, {association_path});
     std::string brief;
     if (reuse) {
