@@ -149,6 +149,19 @@ CaptureCalibration ParseCalibration(const Fields& person, const std::string& man
   return cal;
 }
 
+// The default heading: from the video where there is one; an IMU-only capture must declare it.
+void FillDefaultHeadings(const std::string& manifest_path, Capture* c) {
+  for (size_t p = 0; p < c->persons.size(); ++p) {
+    auto& cal = c->persons[p].calibration;
+    if (!cal || !cal->heading.empty()) continue;
+    if (!c->video) {
+      throw InputError(manifest_path, "key 'persons[", p, "].calibration.heading': required for a "
+                       "capture without video (aligned:SENSOR@T, forward:SENSOR:x,y,z or given:FILE)");
+    }
+    cal->heading = "video";
+  }
+}
+
 std::string StructuralProblem(const Capture& c) {
   if (c.version != kCaptureFormatVersion) {
     return StrCat("version: ", c.version, " is not supported (this vipcap reads version ",
@@ -563,15 +576,7 @@ Capture ParseCaptureManifest(const std::string& text, const std::string& manifes
     if (c.reference.empty()) top.Fail("reference", "must not be empty (omit the key instead)");
   }
 
-  // The default heading: from the video where there is one; an IMU-only capture must declare it.
-  for (size_t p = 0; p < c.persons.size(); ++p) {
-    if (!c.persons[p].calibration || !c.persons[p].calibration->heading.empty()) continue;
-    if (!c.video) {
-      throw InputError(manifest_path, "key 'persons[", p, "].calibration.heading': required for a "
-                       "capture without video (aligned:SENSOR@T, forward:SENSOR:x,y,z or given:FILE)");
-    }
-    c.persons[p].calibration->heading = "video";
-  }
+  FillDefaultHeadings(manifest_path, &c);
   const std::string problem = StructuralProblem(c);
   if (!problem.empty()) {
     const size_t colon = problem.find(": ");  // "KEY: what"; keys never hold ": "

@@ -573,6 +573,37 @@ Motion PrependCalibrationRoutine(const BodyModel& model, const Eigen::VectorXd& 
   return out;
 }
 
+// The routine before every wearer's motion (the same length for all); sets the capture's length
+// and routine_s. Returns the frames added.
+int AddCalibrationRoutine(const BodyModel& model, const SynthOptions& options, SynthCapture* cap) {
+  const int routine = RoutineFrames(options);
+  for (SynthPerson& person : cap->persons) {
+    person.motion = PrependCalibrationRoutine(model, person.betas, options, person.motion);
+  }
+  cap->duration_s = (cap->persons.front().motion.num_frames() - 1) / options.imu_rate_hz;
+  cap->routine_s = routine / options.imu_rate_hz;
+  return routine;
+}
+
+// capture.json's declaration of the routine (none without one, and none for an IMU-only capture:
+// no heading the synthetic data could declare).
+std::optional<CaptureCalibration> RoutineDeclaration(const SynthOptions& o) {
+  if (RoutineFrames(o) == 0 || !o.video) return std::nullopt;
+  CaptureCalibration cal;
+  cal.pose = "tpose";
+  cal.start_s = 0.1;  // inside the still T-pose, away from its ends
+  cal.duration_s = std::max(0.05, o.calibration_still_s - 0.2);
+  cal.heading = o.shared_inertial_heading ? "shared" : "video";
+  return cal;
+}
+
+// The reference's campose_valid: the frames after the routine (evaluation covers the motion).
+std::vector<bool> MotionFrames(const std::vector<double>& frame_times, double routine_s, bool video) {
+  std::vector<bool> valid(frame_times.size(), video);
+  for (size_t f = 0; f < frame_times.size(); ++f) valid[f] = valid[f] && frame_times[f] >= routine_s;
+  return valid;
+}
+
 // ---- The capture -----------------------------------------------------------------------------
 
 SynthCapture SynthesizeCapture(const SynthOptions& options) {
@@ -620,14 +651,7 @@ SynthCapture SynthesizeCapture(const SynthOptions& options) {
     person.motion = PersonMotion(model, src, options, person.betas, start, M);
     cap.persons.push_back(std::move(person));
   }
-  // The calibration routine before the motion (the same length for every wearer).
-  const int routine = RoutineFrames(options);
-  for (SynthPerson& person : cap.persons) {
-    person.motion = PrependCalibrationRoutine(model, person.betas, options, person.motion);
-  }
-  M += routine;
-  cap.duration_s = (M - 1) / rate;
-  cap.routine_s = routine / rate;
+  M += AddCalibrationRoutine(model, options, &cap);
   // File motions: put each wearer's lowest vertex (over ≤ 40 sampled frames) on the floor y = 0.
   if (spec.kind != MotionKind::kBuiltin) {
     for (SynthPerson& person : cap.persons) {
@@ -781,11 +805,7 @@ SynthCapture SynthesizeCapture(const SynthOptions& options) {
     r.joint_positions.push_back(joints);
     r.poses2d.push_back(options.video ? wearer_poses2d[p]
                                       : std::vector<Pw3dKeypoints>(N, ZeroKeypoints()));
-    std::vector<bool> campose_valid(N, options.video);
-    for (int f = 0; f < N; ++f) {
-      if (frame_times[f] < cap.routine_s) campose_valid[f] = false;  // evaluation: the motion only
-    }
-    r.campose_valid.push_back(campose_valid);
+    r.campose_valid.push_back(MotionFrames(frame_times, cap.routine_s, options.video));
     std::vector<std::string> names;
     std::vector<Eigen::Matrix3d> gfi, bfs;
     Eigen::MatrixXd drift(person.sensors.size(), M60);
@@ -829,14 +849,7 @@ SynthCapture SynthesizeCapture(const SynthOptions& options) {
     cp.betas.assign(person.betas.data(), person.betas.data() + person.betas.size());
     cp.height_m = RestHeight(model, person.betas);
     cp.imu = StrCat("imu/", person.id, ".csv");
-    if (routine > 0 && options.video) {  // IMU-only: no heading the synthetic data could declare
-      CaptureCalibration cal;
-      cal.pose = "tpose";
-      cal.start_s = 0.1;  // inside the still T-pose, away from its ends
-      cal.duration_s = std::max(0.05, options.calibration_still_s - 0.2);
-      cal.heading = options.shared_inertial_heading ? "shared" : "video";
-      cp.calibration = cal;
-    }
+    cp.calibration = RoutineDeclaration(options);
     for (const SynthSensor& s : person.sensors) {
       CaptureSensor cs;
       cs.name = s.spec.name;
