@@ -369,6 +369,17 @@ class Fingerprint {
 };
 
 // The capture files a stage reads.
+// The files a person's capture.json calibration names (a .npy pose, a given: heading file):
+// their content, not only the manifest's text, decides the calibration.
+void AddCalibrationFiles(const Capture& capture, int person, Fingerprint* fp) {
+  const auto& cal = capture.persons[person].calibration;
+  if (!cal) return;
+  if (cal->pose.size() > 4 && cal->pose.compare(cal->pose.size() - 4, 4, ".npy") == 0) {
+    fp->AddFile(capture.Resolve(cal->pose));
+  }
+  if (cal->heading.rfind("given:", 0) == 0) fp->AddFile(capture.Resolve(cal->heading.substr(6)));
+}
+
 void AddCaptureBasics(const Capture& capture, Fingerprint* fp) {
   fp->AddFile(capture.ManifestPath());
   if (!capture.camera_intrinsics.empty()) fp->AddFile(capture.Resolve(capture.camera_intrinsics));
@@ -418,7 +429,10 @@ HeadingStageRun RunHeadingStage(const Capture& capture, const RunConfig& config,
     fp.Add(camera_fp);
     AddCaptureBasics(capture, &fp);
     fp.Add(nlohmann::json(capture.video_time_offset_s).dump());
-    for (int p : persons) fp.AddFile(capture.Resolve(capture.persons[p].imu));
+    for (int p : persons) {
+      fp.AddFile(capture.Resolve(capture.persons[p].imu));
+      AddCalibrationFiles(capture, p, &fp);
+    }
     fp.AddFile(capture.Resolve(capture.detections->folder));
     run.fingerprint = fp.Hex();
     std::error_code ec;
@@ -750,6 +764,7 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
     // every later stage's fingerprint contains this one.
     fp.Add(nlohmann::json(capture.video_time_offset_s).dump());
     fp.AddFile(capture.Resolve(capture.persons[p].imu));
+    AddCalibrationFiles(capture, static_cast<int>(p), &fp);
     if (use_reference) fp.AddFile(capture.Resolve(capture.reference));
     const std::string sip_fp = fp.Hex();
     sip_fp_all += sip_fp;

@@ -10,6 +10,7 @@
 
 #include "body/builtin_model.h"
 #include "core/file_util.h"
+#include "core/npy.h"
 #include "datasets/evaluate_result.h"
 #include "datasets/result.h"
 #include "datasets/synth.h"
@@ -126,6 +127,31 @@ TEST(HeadingStagePipeline, SharedHeadingAndAWrongDeclaration) {
   RunCapture(wrong, dir.File("run_wrong"), "declared");
   const std::string text = ReadFileText(dir.File("run_wrong/heading.json"));
   EXPECT_NE(text.find("declare \\\"video\\\""), std::string::npos) << text;
+}
+
+TEST(HeadingStagePipeline, ADeclaredPoseFileIsPartOfTheFingerprint) {
+  TempDir dir;
+  const std::string folder = dir.File("capture");
+  SynthOptions o = RoutineCapture(6, false);
+  o.bystanders = 0;
+  o.seconds = 2.0;
+  WriteSynthCapture(SynthesizeCapture(o), folder);
+  std::vector<double> pose(72, 0.0);
+  WriteNpy(folder + "/pose.npy", NpyArray::FromDouble(pose, {72}));
+  Capture c = ReadCapture(folder);
+  c.persons[0].calibration->pose = "pose.npy";  // the T-pose, given as a file
+  WriteCaptureManifest(c);
+  const std::string work = dir.File("w");
+  RunCapture(folder, work, "declared");
+  const RunReport same = RunCapture(folder, work, "declared");
+  for (const RunStageReport& s : same.stages) EXPECT_TRUE(s.reused) << s.name;
+  // The same manifest, another pose in the file: the calibration is recomputed.
+  pose[3 * kLeftShoulder + 2] = -0.5;
+  WriteNpy(folder + "/pose.npy", NpyArray::FromDouble(pose, {72}));
+  const RunReport changed = RunCapture(folder, work, "declared");
+  for (const RunStageReport& s : changed.stages) {
+    EXPECT_EQ(s.reused, s.name == "camera") << s.name;
+  }
 }
 
 TEST(HeadingStagePipeline, NoDeclarationIsAnErrorNotTheReference) {
