@@ -42,6 +42,15 @@ std::string VipcapBinary() {
   return (env && *env) ? env : std::string();
 }
 
+bool HaveSystemPythonWithNumpy() {
+  static const bool have = [] {
+    std::string out;
+    return std::filesystem::exists(kSystemPython) &&
+           RunCommand(std::string(kSystemPython) + " -c 'import numpy'", &out) == 0;
+  }();
+  return have;
+}
+
 int RunCommand(const std::string& command, std::string* output) {
   std::string cmd = command + " 2>&1";
   FILE* pipe = popen(cmd.c_str(), "r");

@@ -40,6 +40,11 @@ std::string VipcapBinary();
 // Runs a shell command, returns its exit status; stdout+stderr captured into *output.
 int RunCommand(const std::string& command, std::string* output);
 
+// Debian's system Python (the python3 first on PATH may be another interpreter), and whether
+// it is there with numpy (checked once): the script tests skip with a message without it.
+inline constexpr const char* kSystemPython = "/usr/bin/python3";
+bool HaveSystemPythonWithNumpy();
+
 // Writes bytes to a file (for malformed-input fixtures).
 void WriteFileBytes(const std::string& path, const std::string& bytes);
 std::string ReadFileBytes(const std::string& path);

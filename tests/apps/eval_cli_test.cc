@@ -143,10 +143,9 @@ TEST(EvalCliTest, ChallengePredictionNpzAndBadPickles) {
 
 TEST(EvalCliTest, Pw3dSequencePickleAsReferenceAndChallengePicklePrediction) {
   VIPCAP_REQUIRE_BINARY();
-  const char* python = "/usr/bin/python3";
+  const char* python = testing::kSystemPython;
   std::string out;
-  if (!std::filesystem::exists(python) ||
-      RunCommand(std::string(python) + " -c 'import numpy'", &out) != 0) {
+  if (!testing::HaveSystemPythonWithNumpy()) {
     GTEST_SKIP() << python << " with numpy not available (Debian: python3-numpy): needed to write "
                  << "the 3DPW pickles with scripts/export_3dpw_pkl.py";
   }

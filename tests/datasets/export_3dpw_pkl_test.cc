@@ -15,22 +15,14 @@ using testing::RunCommand;
 using testing::TempDir;
 using testing::WriteFileBytes;
 
-const char* kPython = "/usr/bin/python3";
+using testing::kSystemPython;
 
 std::string Script() { return std::string(VIPCAP_SOURCE_DIR) + "/scripts/export_3dpw_pkl.py"; }
 
-bool HavePythonWithNumpy() {
-  static const bool have = [] {
-    std::string out;
-    return std::filesystem::exists(kPython) &&
-           RunCommand(std::string(kPython) + " -c 'import numpy'", &out) == 0;
-  }();
-  return have;
-}
 
 #define REQUIRE_PYTHON_NUMPY()                                                      \
-  if (!HavePythonWithNumpy()) {                                                     \
-    GTEST_SKIP() << kPython << " with numpy not available (Debian: python3-numpy)"; \
+  if (!testing::HaveSystemPythonWithNumpy()) {                                       \
+    GTEST_SKIP() << kSystemPython << " with numpy not available (Debian: python3-numpy)"; \
   }
 
 // P = 2, N = 3 video frames, M = 6 frames at 60 Hz; values distinct so mix-ups show.
@@ -171,12 +163,12 @@ TEST(Export3dpwPkl, WritesThe3dpwStructureAndClearErrors) {
   WriteFileBytes(dir.File("check.py"), kChecker);
   std::string out;
   // The command line, as a user runs it.
-  ASSERT_EQ(RunCommand(std::string(kPython) + " " + Script() + " " + dir.File("result.npz") + " " +
+  ASSERT_EQ(RunCommand(std::string(kSystemPython) + " " + Script() + " " + dir.File("result.npz") + " " +
                            dir.File("seq.pkl"),
                        &out),
             0)
       << out;
-  ASSERT_EQ(RunCommand(std::string(kPython) + " " + dir.File("check.py") + " " + Script() + " " +
+  ASSERT_EQ(RunCommand(std::string(kSystemPython) + " " + dir.File("check.py") + " " + Script() + " " +
                            dir.File("seq.pkl") + " " + dir.File("result.npz") + " " +
                            dir.File("bad.npz") + " " + dir.path(),
                        &out),

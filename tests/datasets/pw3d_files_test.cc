@@ -210,19 +210,11 @@ TEST(Pw3dFilesTest, ListsThatDoNotStackNameTheKey) {
                  {"text.pkl", "unknown file kind"});
 }
 
-const char* kPython = "/usr/bin/python3";
-bool HavePythonWithNumpy() {
-  static const bool have = [] {
-    std::string out;
-    return std::filesystem::exists(kPython) &&
-           RunCommand(std::string(kPython) + " -c 'import numpy'", &out) == 0;
-  }();
-  return have;
-}
+using testing::kSystemPython;
 
 TEST(Pw3dFilesTest, RoundTripThroughTheExportScript) {
-  if (!HavePythonWithNumpy()) {
-    GTEST_SKIP() << kPython << " with numpy not available (Debian: python3-numpy): the export "
+  if (!testing::HaveSystemPythonWithNumpy()) {
+    GTEST_SKIP() << kSystemPython << " with numpy not available (Debian: python3-numpy): the export "
                  << "round trip needs scripts/export_3dpw_pkl.py to run";
   }
   Result r = MakeReference(2, 4);
@@ -234,7 +226,7 @@ TEST(Pw3dFilesTest, RoundTripThroughTheExportScript) {
   const std::string script = std::string(VIPCAP_SOURCE_DIR) + "/scripts/export_3dpw_pkl.py";
   std::string out;
   for (const std::string flag : {"", " --include-vipcap"}) {
-    ASSERT_EQ(RunCommand(std::string(kPython) + " " + script + " " + dir.File("result.npz") +
+    ASSERT_EQ(RunCommand(std::string(kSystemPython) + " " + script + " " + dir.File("result.npz") +
                              " " + dir.File("seq.pkl") + flag, &out), 0) << out;
     const Result back = ReadResultOrPw3dPickle(dir.File("seq.pkl"));
     ExpectSameResult(back, r);
