@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include "body/builtin_model.h"
 #include "core/file_util.h"
@@ -151,6 +152,34 @@ TEST(HeadingStagePipeline, ADeclaredPoseFileIsPartOfTheFingerprint) {
   const RunReport changed = RunCapture(folder, work, "declared");
   for (const RunStageReport& s : changed.stages) {
     EXPECT_EQ(s.reused, s.name == "camera") << s.name;
+  }
+}
+
+TEST(HeadingJson, RoundTripAndMalformedFiles) {
+  PersonHeadingEstimate e;
+  e.person = "p0";
+  e.shared = true;
+  e.facing_rad = 0.5;
+  e.sensors = {"a", "b"};
+  e.heading_rad = {0.25, -1.0};
+  e.heading_std_deg = {1.5, std::numeric_limits<double>::infinity()};  // written as null
+  e.rms_deg = {2.0, 3.0};
+  e.observations = {10, 0};
+  e.tracklets_used = 2;
+  e.frames_used = 40;
+  e.mean_cost = 0.1;
+  e.warnings = {"w"};
+  const std::vector<PersonHeadingEstimate> back = ParseHeadingJson(FormatHeadingJson({e}), "h.json");
+  ASSERT_EQ(back.size(), 1u);
+  EXPECT_TRUE(back[0].shared);
+  EXPECT_NEAR(back[0].facing_rad, 0.5, 1e-12);
+  EXPECT_NEAR(back[0].heading_rad[1], -1.0, 1e-12);
+  EXPECT_TRUE(std::isinf(back[0].heading_std_deg[1]));
+  EXPECT_EQ(back[0].warnings, e.warnings);
+  const std::string truncated = FormatHeadingJson({e}).substr(0, 40);
+  for (const std::string& text : {truncated, std::string(R"({"persons": [{"person": "p0"}]})")}) {
+    const std::string error = testing::InputErrorOf([&] { ParseHeadingJson(text, "work/heading.json"); });
+    EXPECT_NE(error.find("work/heading.json"), std::string::npos) << error;
   }
 }
 
