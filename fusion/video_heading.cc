@@ -230,9 +230,9 @@ Angles GridSearch(const Problem& problem, int root, const std::vector<bool>& use
 
 // Pattern search on every angle (all frames): ±step per variable, the step halved when nothing
 // improves.
-Angles Refine(const Problem& problem, Angles a, const VideoHeadingOptions& o) {
+Angles Refine(const Problem& problem, Angles a, const VideoHeadingOptions& o, double step) {
   const int S = problem.num_sensors();
-  double step = 2.0 * kPi / o.grid_steps, cost = problem.Total(a, nullptr);
+  double cost = problem.Total(a, nullptr);
   // Variables: φ, then ψ_s (shared: one ψ for all).
   const int num_vars = o.shared ? 2 : S + 1;
   auto apply = [&](Angles* x, int v, double delta) {
@@ -281,6 +281,47 @@ double HeadingStd(const Problem& problem, const Angles& a, int s, double rms_deg
   return std::sqrt(variance * per_sample) / kDegree;
 }
 
+// RMS of sensor s's inlier residuals (deg; those within 3 robust scales).
+double InlierRmsDeg(const Problem& problem, const Angles& a, int s, const VideoHeadingOptions& o) {
+  double sum2 = 0.0;
+  int inliers = 0;
+  for (const Observation& ob : problem.data(s).obs) {
+    double res = 0.0, w = 0.0;
+    if (!problem.Residual(s, ob, a.psi[s], a.phi, &res, &w)) continue;
+    if (std::abs(res) < 3.0 * o.robust_scale_deg * kDegree) {
+      sum2 += res * res;
+      ++inliers;
+    }
+  }
+  return inliers > 0 ? std::sqrt(sum2 / inliers) / kDegree : 0.0;
+}
+
+// "shared" with a spread: from the shared solution *a, each sensor refined alone (a local
+// search, steps from 4 spreads down: the shared fit chose the mode), its estimate ψ_s ± σ_s
+// combined with the shared ψ̄ ± √(spread² + σ̄²) by inverse variances. Returns each sensor's combined std.
+std::vector<double> RefineSharedSensors(const Problem& problem, double rate_hz,
+                                        const VideoHeadingOptions& o, Angles* a) {
+  const int S = problem.num_sensors();
+  VideoHeadingOptions free = o;
+  free.shared = false;
+  const double spread = o.shared_spread_deg * kDegree;
+  double shared_rms = 0.0;  // the shared heading's own std adds to the spread
+  for (int s = 0; s < S; ++s) shared_rms = std::max(shared_rms, InlierRmsDeg(problem, *a, s, o));
+  const double shared_sigma = HeadingStd(problem, *a, 0, shared_rms, rate_hz, o) * kDegree;
+  const double prior_var = spread * spread + (std::isfinite(shared_sigma) ? shared_sigma * shared_sigma : 0.0);
+  const Angles alone = Refine(problem, *a, free, std::min(4.0 * spread, 2.0 * kPi / o.grid_steps));
+  std::vector<double> std_deg(S);
+  for (int s = 0; s < S; ++s) {
+    const double sigma =
+        HeadingStd(problem, alone, s, InlierRmsDeg(problem, alone, s, free), rate_hz, free) * kDegree;
+    const double w_data = std::isfinite(sigma) ? 1.0 / (sigma * sigma) : 0.0;
+    const double w_prior = 1.0 / prior_var;
+    a->psi[s] += w_data * Wrap(alone.psi[s] - a->psi[s]) / (w_data + w_prior);
+    std_deg[s] = 1.0 / std::sqrt(w_data + w_prior) / kDegree;
+  }
+  return std_deg;
+}
+
 }  // namespace
 
 bool VideoHeadingOptions::Check(std::string* problem) const {
@@ -299,6 +340,7 @@ bool VideoHeadingOptions::Check(std::string* problem) const {
     return fail("min_foreshortening must be in (0, 1)");
   }
   if (!(correlation_time_s >= 0.0)) return fail("correlation_time_s must be ≥ 0");
+  if (!(shared_spread_deg >= 0.0)) return fail("shared_spread_deg must be ≥ 0");
   return true;
 }
 
@@ -363,10 +405,17 @@ VideoHeadingResult FitVideoHeadings(const std::vector<HeadingSensor>& sensors, i
   }
   const Problem problem(sensors, root, camera_matrix, frames, options);
   const std::vector<bool> use = GridFrames(problem, static_cast<int>(frames.size()), options.grid_max_frames);
-  Angles a = Refine(problem, GridSearch(problem, root, use, options), options);
+  Angles a = Refine(problem, GridSearch(problem, root, use, options), options,
+                    2.0 * kPi / options.grid_steps);
+  std::vector<double> spread_std;  // "shared" with a spread: each sensor's combined std
+  const double shared_heading = Wrap(a.psi[0]);
+  if (options.shared && options.shared_spread_deg > 0.0) {
+    spread_std = RefineSharedSensors(problem, video_rate_hz, options, &a);
+  }
 
   VideoHeadingResult r;
   r.facing_rad = Wrap(a.phi);
+  if (options.shared) r.shared_heading_rad = shared_heading;
   std::vector<bool> frame_used(frames.size(), false);
   double total = 0.0;
   for (int s = 0; s < problem.num_sensors(); ++s) {
@@ -389,7 +438,9 @@ VideoHeadingResult FitVideoHeadings(const std::vector<HeadingSensor>& sensors, i
     r.rms_deg.push_back(inliers > 0 ? std::sqrt(sum2 / inliers) / kDegree : 0.0);
   }
   for (int s = 0; s < problem.num_sensors(); ++s) {
-    r.heading_std_deg.push_back(HeadingStd(problem, a, s, r.rms_deg[s], video_rate_hz, options));
+    r.heading_std_deg.push_back(spread_std.empty()
+                                    ? HeadingStd(problem, a, s, r.rms_deg[s], video_rate_hz, options)
+                                    : spread_std[s]);
   }
   r.num_frames = static_cast<int>(std::count(frame_used.begin(), frame_used.end(), true));
   r.mean_cost = r.num_observations > 0 ? total / r.num_observations

@@ -23,7 +23,8 @@
 // detected limb moves with (the head in BODY_25's SMPL-joint keypoints), and what breaks the
 // mirror ambiguity of a limb seen from a camera that does not move around it.
 // Search: a grid over (ψ_root, φ) with each other sensor's best ψ on its own grid, then a
-// pattern search over every angle on all frames. "shared": one ψ for all sensors.
+// pattern search over every angle on all frames. "shared": one ψ for all sensors, then each
+// sensor's own refinement pulled to it by shared_spread_deg.
 #pragma once
 
 #include <Eigen/Core>
@@ -60,6 +61,11 @@ struct HeadingFrame {
 
 struct VideoHeadingOptions {
   bool shared = false;              // one heading for every sensor (magnetometer-synced IMUs)
+  // "shared": each sensor's heading may deviate from the shared one by this std (deg; the
+  // magnetometer sync of a suit holds a few degrees). After the shared fit, every sensor is
+  // refined alone from there and its estimate combined with N(shared, spread²) by their
+  // variances; 0 = exactly one heading.
+  double shared_spread_deg = 3.0;
   int grid_steps = 24;              // grid over each angle before refinement (15°), ≥ 4
   int grid_max_frames = 60;         // frames the grid stage evaluates (evenly spread), ≥ 5
   double refine_tolerance_deg = 0.02;  // pattern search stops below this step (deg), > 0
@@ -76,6 +82,8 @@ struct VideoHeadingOptions {
 struct VideoHeadingResult {
   double facing_rad = 0.0;               // φ
   std::vector<double> heading_rad;       // ψ_s per sensor, in (−π, π]
+  double shared_heading_rad = 0.0;       // "shared": the one heading before each sensor's
+                                         // refinement (the spread's centre)
   std::vector<double> heading_std_deg;   // Gauss–Newton std with the correlation inflation
   std::vector<double> rms_deg;           // per sensor RMS 2D angle residual (|r| < 3 scales)
   std::vector<int> observations;         // limb observations per sensor

@@ -181,6 +181,24 @@ void HeadingsFromAcceleration(const PersonInput& in, double max_std_deg, PersonH
   }
 }
 
+// "shared": the sensors the limbs leave undetermined kept the shared heading ± the spread; their
+// slow accelerations (HeadingsFromAcceleration) are a second estimate, combined by variances.
+void CombineSharedWithAcceleration(const PersonInput& in, double max_std_deg, PersonHeadingEstimate* e) {
+  PersonHeadingEstimate acc = *e;
+  acc.warnings.clear();
+  for (size_t s = 0; s < in.sensors.size(); ++s) {
+    if (!HeadingShowsInLimbs(in.sensors[s].bone)) acc.heading_std_deg[s] = std::numeric_limits<double>::infinity();
+  }
+  HeadingsFromAcceleration(in, max_std_deg, &acc);
+  for (size_t s = 0; s < e->sensors.size(); ++s) {
+    if (acc.heading_std_deg[s] == e->heading_std_deg[s] || !std::isfinite(acc.heading_std_deg[s])) continue;
+    const double w_acc = 1.0 / std::pow(acc.heading_std_deg[s], 2);
+    const double w_shared = 1.0 / std::pow(e->heading_std_deg[s], 2);
+    e->heading_rad[s] += w_acc * std::remainder(acc.heading_rad[s] - e->heading_rad[s], 2 * kPi) / (w_acc + w_shared);
+    e->heading_std_deg[s] = 1.0 / std::sqrt(w_acc + w_shared);
+  }
+}
+
 void AddWarnings(const HeadingStageOptions& o, PersonHeadingEstimate* e) {
   for (size_t s = 0; s < e->sensors.size(); ++s) {
     if (e->rms_deg[s] > o.warn_rms_deg) {
@@ -198,7 +216,7 @@ void AddWarnings(const HeadingStageOptions& o, PersonHeadingEstimate* e) {
 // "shared" declared: do the sensors agree when each is fitted alone? If not, the declaration
 // is wrong (independent headings) and the shared fit is a compromise.
 void CheckSharedDeclaration(const PersonInput& in, const std::vector<HeadingFrame>& frames,
-                            const CameraTrajectoryFile& trajectory, double rate,
+                            const CameraTrajectoryFile& trajectory, double rate, double shared_heading,
                             const HeadingStageOptions& o, PersonHeadingEstimate* e) {
   VideoHeadingOptions free = in.fit;
   free.shared = false;
@@ -207,7 +225,7 @@ void CheckSharedDeclaration(const PersonInput& in, const std::vector<HeadingFram
   std::string which;
   for (size_t s = 0; s < in.sensors.size(); ++s) {
     if (in.sensors[s].limbs.empty() || !(r.heading_std_deg[s] < 5.0)) continue;
-    const double d = std::abs(std::remainder(r.heading_rad[s] - e->heading_rad[s], 2 * kPi)) / kDegree;
+    const double d = std::abs(std::remainder(r.heading_rad[s] - shared_heading, 2 * kPi)) / kDegree;
     if (d > worst) {
       worst = d;
       which = in.sensors[s].name;
@@ -321,9 +339,10 @@ std::vector<PersonHeadingEstimate> EstimateVideoHeadings(
     const std::vector<HeadingFrame> hf = TrackletFrames(detections, used, trajectory);
     const VideoHeadingResult r = FitVideoHeadings(inputs[i].sensors, inputs[i].root, trajectory.camera_matrix, hf, rate, inputs[i].fit);
     PersonHeadingEstimate e = ToEstimate(capture, persons[i], inputs[i], r, static_cast<int>(used.size()));
-    if (!e.shared) HeadingsFromAcceleration(inputs[i], 5.0, &e);
+    if (e.shared) CombineSharedWithAcceleration(inputs[i], 5.0, &e);
+    else HeadingsFromAcceleration(inputs[i], 5.0, &e);
     AddWarnings(options, &e);
-    if (e.shared) CheckSharedDeclaration(inputs[i], hf, trajectory, rate, options, &e);
+    if (e.shared) CheckSharedDeclaration(inputs[i], hf, trajectory, rate, r.shared_heading_rad, options, &e);
     for (const std::string& w : e.warnings) Progress::Message("heading", StrCat("warning: ", e.person, ": ", w), false);
     Progress::Message("heading", e.BriefReport(), quiet);
     out.push_back(std::move(e));
