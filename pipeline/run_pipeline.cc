@@ -265,6 +265,7 @@ void BindConfig(Binder& b, RunConfig& c) {
     s.Field("grid_steps", o.fit.grid_steps, "grid over each angle before refinement");
     s.Field("grid_max_frames", o.fit.grid_max_frames, "frames the grid evaluates");
     s.Field("robust_scale_deg", o.fit.robust_scale_deg, "Cauchy scale of the limb direction residual (deg)");
+    s.Field("shared_spread_deg", o.fit.shared_spread_deg, "shared: std of each sensor's heading about the suit's (deg; 0 = one heading)");
     s.Field("prior_weight", o.fit.prior_weight, "weight of the anatomical yaw prior per frame");
     s.Field("min_confidence", o.fit.min_confidence, "keypoints usable above this confidence");
     s.Field("min_limb_px", o.fit.min_limb_px, "shorter detected limbs are no evidence (px)");
