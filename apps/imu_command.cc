@@ -1,10 +1,9 @@
 // vipcap imu {import, info}: real IMU recordings (Xsens MT Manager / DOT exports, DIP-IMU npz,
-// TotalCapture .sensors) into the canonical IMU CSV (docs/imu-formats.md).
+// TotalCapture .sensors, the canonical CSV itself) into the canonical IMU CSV
+// (docs/imu-formats.md). The readers are datasets/imu_import.h's, shared with `capture init`.
 #include <algorithm>
 #include <cstdio>
-#include <filesystem>
 #include <iostream>
-#include <map>
 #include <memory>
 
 #include "apps/commands.h"
@@ -12,13 +11,8 @@
 #include "core/file_util.h"
 #include "core/progress.h"
 #include "datasets/imu_csv.h"
-#include "inertial/dip_imu.h"
+#include "datasets/imu_import.h"
 #include "inertial/imu_resample.h"
-#include "inertial/totalcapture.h"
-#include "inertial/xsens_dot.h"
-#include "inertial/xsens_mtm.h"
-
-namespace fs = std::filesystem;
 
 namespace vipcap::apps {
 namespace {
@@ -36,56 +30,26 @@ struct ImuImportArgs {
   bool quiet = false;
 };
 
-// Files of `ext` in a folder, sorted.
-std::vector<std::string> FilesIn(const std::string& folder, const std::string& ext) {
-  std::vector<std::string> files;
-  for (const fs::directory_entry& e : fs::directory_iterator(folder)) {
-    if (e.is_regular_file() && e.path().extension() == ext) files.push_back(e.path().string());
-  }
-  std::sort(files.begin(), files.end());
-  if (files.empty()) throw InputError(folder, "no *", ext, " files in this folder");
-  return files;
+// The input's format: --format, else the canonical CSV recognised by its header; otherwise one
+// error listing the formats.
+std::string ResolveFormat(const ImuReadArgs& a) {
+  if (!a.format.empty()) return a.format;
+  const std::string detected = DetectImuFormat(a.input);
+  if (!detected.empty()) return detected;
+  throw InputError(a.input, "not the canonical IMU CSV (header time_s,sensor,qw,...): give its "
+                   "format with --format (one of ", ImuImportFormatList(), ")");
 }
 
 // Reads INPUT in its format; *inputs gets every file read (never to be overwritten).
-ImuRecording ReadImuInput(const ImuReadArgs& a, std::vector<std::string>* inputs) {
-  const bool is_dir = fs::is_directory(a.input);
-  if (a.format == "xsens-mtm") {
-    if (is_dir) {
-      *inputs = FilesIn(a.input, ".txt");
-      return ReadXsensMtmFolder(a.input);
-    }
-    *inputs = {a.input};
-    ImuRecording rec;
-    rec.source = a.input;
-    rec.sensors.push_back(ReadXsensMtmFile(a.input));
-    return rec;
-  }
-  if (a.format == "xsens-dot") {
-    DotOptions o;
-    o.rate_hz = a.input_rate;
-    *inputs = is_dir ? FilesIn(a.input, ".csv") : std::vector<std::string>{a.input};
-    ImuRecording rec;
-    rec.source = a.input;
-    for (const std::string& f : *inputs) rec.sensors.push_back(ReadXsensDotCsv(f, "", o));
-    return rec;
-  }
-  if (is_dir) throw InputError(a.input, "is a folder; --format ", a.format, " reads one file");
-  *inputs = {a.input};
-  if (a.format == "dip") {
-    DipOptions o;
-    if (a.input_rate > 0.0) o.rate_hz = a.input_rate;
-    o.acc = a.dip_acc == "gravity-included" ? DipAccConvention::kGravityIncluded
-                                            : DipAccConvention::kGravityRemoved;
-    o.frame = a.dip_frame == "z-up" ? DipGlobalFrame::kZUp : DipGlobalFrame::kYUp;
-    return ReadDipNpz(a.input, o).imu;
-  }
-  if (a.format == "totalcapture") {
-    TotalCaptureOptions o;
-    if (a.input_rate > 0.0) o.rate_hz = a.input_rate;
-    return ReadTotalCaptureSensors(a.input, o);
-  }
-  throw InputError("--format", "'", a.format, "' is not one of xsens-mtm, xsens-dot, dip, totalcapture");
+ImuRecording ReadImuInput(const ImuReadArgs& a, const std::string& format,
+                          std::vector<std::string>* inputs) {
+  ImuImportOptions o;
+  o.format = format;
+  o.input_rate_hz = a.input_rate;
+  o.dip_acc = a.dip_acc == "gravity-included" ? DipAccConvention::kGravityIncluded
+                                              : DipAccConvention::kGravityRemoved;
+  o.dip_frame = a.dip_frame == "z-up" ? DipGlobalFrame::kZUp : DipGlobalFrame::kYUp;
+  return ReadImuRecording(a.input, o, inputs);
 }
 
 // "a,b=c": keep a and b (in that order), b renamed to c. Empty: keep all.
@@ -115,32 +79,14 @@ ImuRecording SelectSensors(ImuRecording rec, const std::string& spec) {
   return out;
 }
 
-// All sensors onto one clock at rate_hz over the span every sensor covers.
-ImuRecording Resample(const ImuRecording& rec, double rate_hz) {
-  double t0 = -1e300, t1 = 1e300;
-  for (const ImuSensorData& s : rec.sensors) {
-    if (s.num_samples() == 0) throw InputError(rec.source, "sensor '", s.name, "' has no samples");
-    t0 = std::max(t0, s.time_s.front());
-    t1 = std::min(t1, s.time_s.back());
-  }
-  if (!(t1 >= t0)) {
-    throw InputError(rec.source, "the sensors' time spans do not overlap (latest start ", t0,
-                     " s, earliest end ", t1, " s): nothing to resample onto one clock");
-  }
-  ImuRecording out;
-  out.source = rec.source;
-  out.sensors = ResampleImu(rec.sensors, rate_hz, t0, t1);
-  return out;
-}
-
 int RunImport(const ImuImportArgs& a) {
   std::vector<std::string> inputs;
   // Refuse an --out that is the input before reading anything; a folder's files after.
   CheckNotAnInput(a.out, {a.read.input});
-  ImuRecording rec = ReadImuInput(a.read, &inputs);
+  ImuRecording rec = ReadImuInput(a.read, ResolveFormat(a.read), &inputs);
   CheckNotAnInput(a.out, inputs);
   rec = SelectSensors(std::move(rec), a.sensors);
-  if (a.rate > 0.0) rec = Resample(rec, a.rate);
+  if (a.rate > 0.0) rec = ResampleImuRecording(rec, a.rate);
   std::string problem;
   if (!rec.Check(&problem)) throw InputError(a.read.input, problem);
   Progress::Message("imu", rec.Summary(), a.quiet);
@@ -151,8 +97,9 @@ int RunImport(const ImuImportArgs& a) {
 
 int RunInfo(const ImuReadArgs& a) {
   std::vector<std::string> inputs;
-  const ImuRecording rec = ReadImuInput(a, &inputs);
-  std::cout << a.input << " (" << a.format << "): " << rec.Summary() << "\n";
+  const std::string format = ResolveFormat(a);
+  const ImuRecording rec = ReadImuInput(a, format, &inputs);
+  std::cout << a.input << " (" << format << "): " << rec.Summary() << "\n";
   std::printf("%-24s %9s %9s %8s %12s %12s\n", "sensor", "samples", "rate_hz", "masked",
               "t_first_s", "t_last_s");
   for (const ImuSensorData& s : rec.sensors) {
@@ -168,12 +115,13 @@ int RunInfo(const ImuReadArgs& a) {
 void AddReadOptions(CLI::App* cmd, ImuReadArgs* a) {
   cmd->add_option("INPUT", a->input,
                   "Recording: an MT Manager .txt or folder of them, a DOT .csv or folder, a DIP "
-                  ".npz (scripts/dip_pkl_to_npz.py), a TotalCapture .sensors file")
+                  ".npz (scripts/dip_pkl_to_npz.py), a TotalCapture .sensors file, a canonical "
+                  "IMU CSV")
       ->required()
       ->check(CLI::ExistingPath);
-  cmd->add_option("--format", a->format, "Input format")
-      ->required()
-      ->check(CLI::IsMember({"xsens-mtm", "xsens-dot", "dip", "totalcapture"}));
+  cmd->add_option("--format", a->format,
+                  "Input format; without it the canonical IMU CSV is recognised by its header")
+      ->check(CLI::IsMember(ImuImportFormats()));
   cmd->add_option("--input-rate", a->input_rate,
                   "Input sample rate (Hz) where the file has no clock: DIP and TotalCapture "
                   "(default 60), DOT without SampleTimeFine")
