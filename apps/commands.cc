@@ -15,6 +15,7 @@ void RegisterAllCommands(CLI::App& app, CommandRegistry& registry) {
   RegisterCameraCommand(app, registry);
   RegisterAssociateCommand(app, registry);
   RegisterRunCommand(app, registry);
+  RegisterCaptureCommands(app, registry);
 }
 
 }  // namespace vipcap::apps

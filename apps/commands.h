@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <string>
 
 namespace vipcap::apps {
 
@@ -32,5 +33,11 @@ void RegisterCalibCommands(CLI::App& app, CommandRegistry& registry);
 void RegisterCameraCommand(CLI::App& app, CommandRegistry& registry);
 void RegisterAssociateCommand(CLI::App& app, CommandRegistry& registry);
 void RegisterRunCommand(CLI::App& app, CommandRegistry& registry);
+void RegisterCaptureCommands(CLI::App& app, CommandRegistry& registry);
+
+// For commands that read a capture: throws an InputError saying how to make one (`vipcap capture
+// init …`) when `path` is a folder without capture.json or a file other than a .json manifest
+// (e.g. a video). Does nothing otherwise: ReadCapture reports a missing path itself.
+void ThrowIfNotACapture(const std::string& path);
 
 }  // namespace vipcap::apps

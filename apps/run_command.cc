@@ -30,6 +30,7 @@ int RunRun(const RunArgs& a) {
   }
   if (a.capture.empty()) throw InputError("vipcap run", "CAPTURE is required");
   if (a.out.empty()) throw InputError("vipcap run", "--out is required");
+  ThrowIfNotACapture(a.capture);
   RunOptions options;
   options.out = a.out;
   options.force = a.force;
