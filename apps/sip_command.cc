@@ -60,6 +60,7 @@ int RunSip(const SipArgs& a) {
   options.prior = a.prior;
   options.calibration.estimate_acc_bias = !a.no_acc_bias;
 
+  ThrowIfNotACapture(a.capture);
   const Capture capture = ReadCapture(a.capture);
   const int person = FindCapturePerson(capture, a.person);
   std::vector<std::string> inputs = {capture.ManifestPath(),
