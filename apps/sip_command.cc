@@ -11,6 +11,7 @@
 #include "core/progress.h"
 #include "datasets/capture.h"
 #include "datasets/result.h"
+#include "pipeline/heading_stage.h"
 #include "pipeline/inertial_stage.h"
 
 namespace vipcap::apps {
@@ -22,7 +23,8 @@ struct SipArgs {
   std::string capture, out, mode = "sip", person, solver = "banded", prior = "default";
   std::string iterations;  // "": SipOptions' default
   std::string rate_hz = "60";
-  std::string calib;       // "reference" | "pose" | "" (chosen from the other flags)
+  std::string calib;       // "declared" | "pose" | "reference" | "" (chosen from the other flags)
+  std::string headings;    // --calib declared, "video"/"shared": a `vipcap run` heading.json
   std::string calib_seconds = "2";
   std::string calib_pose = "tpose", heading;
   std::string calib_time = "0", calib_window = "1";
@@ -37,6 +39,114 @@ double Number(const std::string& flag, const std::string& text) {
     throw InputError(flag, "'", text, "' is not a number");
   }
   return v;
+}
+
+// The reference motion: an upper bound, on request only.
+void UseReferenceCalibration(const SipArgs& a, const Capture& capture, bool declared_flags,
+                             InertialStageOptions* options) {
+  if (declared_flags) {
+    throw InputError("--calib", "reference uses the capture's reference motion: drop "
+                     "--calib-pose/--calib-time/--calib-window/--heading, or use --calib pose");
+  }
+  if (capture.reference.empty()) {
+    throw InputError("--calib", "reference: ", capture.ManifestPath(),
+                     " has no reference; declare the calibration (--calib declared or pose)");
+  }
+  options->reference_seconds = Number("--calib-seconds", a.calib_seconds);
+  if (!(options->reference_seconds > 0.0)) {
+    throw InputError("--calib-seconds", a.calib_seconds, " must be > 0 (s)");
+  }
+  options->calibration_source = CalibrationSource::kCaptureReference;
+  Progress::Message("sip", "calibration from the reference motion: an upper bound, not an estimate",
+                    a.quiet);
+}
+
+// The flags' pose and heading.
+void UsePoseFlags(const SipArgs& a, const Capture& capture, InertialStageOptions* options,
+                  std::vector<std::string>* inputs) {
+  if (a.heading.empty()) {
+    throw InputError("--heading", "required with --calib pose",
+                     capture.reference.empty() ? " (the capture has no reference)" : "",
+                     ": aligned:SENSOR@TIME, forward:SENSOR:X,Y,Z or given:FILE.json");
+  }
+  std::string problem;
+  if (!ParseCalibrationPose(a.calib_pose, &options->calibration, &problem)) {
+    throw InputError("--calib-pose", problem);
+  }
+  if (!ParseHeadingSpec(a.heading, &options->calibration, &problem)) {
+    throw InputError("--heading", problem);
+  }
+  options->calibration.pose_time_s = Number("--calib-time", a.calib_time);
+  options->calibration.pose_window_s = Number("--calib-window", a.calib_window);
+  if (!(options->calibration.pose_window_s >= 0.0)) {
+    throw InputError("--calib-window", a.calib_window, " must be >= 0 (s)");
+  }
+  options->calibration_source = CalibrationSource::kDeclared;
+  if (options->calibration.pose == ReferencePoseKind::kGiven) inputs->push_back(a.calib_pose);
+  if (a.heading.rfind("given:", 0) == 0) inputs->push_back(a.heading.substr(6));
+}
+
+// capture.json's persons[i].calibration; "video"/"shared" headings from a `vipcap run`
+// heading.json (--headings): the video fit is the run's heading stage.
+void UseDeclaredCalibration(const SipArgs& a, const Capture& capture, int person,
+                            InertialStageOptions* options, std::vector<std::string>* inputs) {
+  const CapturePerson& p = capture.persons[person];
+  const std::string key = StrCat("persons[", person, "].calibration");
+  if (!p.calibration) {
+    throw InputError(capture.ManifestPath(), "no calibration declared for person '", p.id,
+                     "' (key '", key, "'): declare it there (docs/capture-format.md), or give ",
+                     "--calib-pose/--calib-time/--heading; --calib reference uses the reference ",
+                     "motion (an upper bound, not an estimate)");
+  }
+  const CaptureCalibration& cal = *p.calibration;
+  if (cal.pose.size() > 4 && cal.pose.substr(cal.pose.size() - 4) == ".npy") {
+    inputs->push_back(capture.Resolve(cal.pose));
+  }
+  if (cal.heading.rfind("given:", 0) == 0) inputs->push_back(capture.Resolve(cal.heading.substr(6)));
+  options->calibration_source = CalibrationSource::kDeclared;
+  if (cal.heading != "video" && cal.heading != "shared") {
+    ApplyDeclaredCalibration(capture, person, &options->calibration);
+    return;
+  }
+  if (a.headings.empty()) {
+    throw InputError(capture.ManifestPath(), "key '", key, ".heading' is \"", cal.heading,
+                     "\": the headings come from the video — run `vipcap run ", capture.folder,
+                     " --out WORK` and give --headings WORK/heading.json, or declare aligned:, ",
+                     "forward: or given: there");
+  }
+  inputs->push_back(a.headings);
+  const std::vector<PersonHeadingEstimate> estimates = ParseHeadingJson(ReadFileText(a.headings), a.headings);
+  for (const PersonHeadingEstimate& e : estimates) {
+    if (e.person != p.id) continue;
+    ApplyHeadingEstimate(capture, person, e, &options->calibration);
+    return;
+  }
+  throw InputError(a.headings, "no headings for person '", p.id, "'");
+}
+
+// Calibration: declared in capture.json (default), the flags' pose + heading, or — on request —
+// the capture's reference motion.
+void ChooseCalibration(const SipArgs& a, const Capture& capture, int person,
+                       InertialStageOptions* options, std::vector<std::string>* inputs) {
+  const bool declared_flags =
+      !a.heading.empty() || a.calib_pose_given || a.calib_time_given || a.calib_window_given;
+  const std::string calib = !a.calib.empty() ? a.calib : declared_flags ? "pose" : "declared";
+  if (!a.headings.empty() && calib != "declared") {
+    throw InputError("--headings", "only with --calib declared (the capture's \"video\"/\"shared\" headings)");
+  }
+  if (calib == "reference") {
+    UseReferenceCalibration(a, capture, declared_flags, options);
+  } else if (calib == "pose") {
+    UsePoseFlags(a, capture, options, inputs);
+  } else if (calib == "declared") {
+    if (declared_flags) {
+      throw InputError("--calib", "declared reads capture.json: drop --calib-pose/--calib-time/"
+                       "--calib-window/--heading, or use --calib pose");
+    }
+    UseDeclaredCalibration(a, capture, person, options, inputs);
+  } else {
+    throw InputError("--calib", "'", calib, "' must be declared, pose or reference");
+  }
 }
 
 int RunSip(const SipArgs& a) {
@@ -71,49 +181,7 @@ int RunSip(const SipArgs& a) {
   }
   if (a.prior != "default") inputs.push_back(a.prior);
 
-  // Calibration: the capture's reference motion, or a declared pose + heading.
-  std::string calib = a.calib;
-  const bool declared_flags =
-      !a.heading.empty() || a.calib_pose_given || a.calib_time_given || a.calib_window_given;
-  if (calib.empty()) calib = declared_flags || capture.reference.empty() ? "pose" : "reference";
-  if (calib == "reference") {
-    if (declared_flags) {
-      throw InputError("--calib", "reference uses the capture's reference motion: drop "
-                       "--calib-pose/--calib-time/--calib-window/--heading, or use --calib pose");
-    }
-    if (capture.reference.empty()) {
-      throw InputError("--calib", "reference: ", capture.ManifestPath(),
-                       " has no reference; declare --calib-pose, --calib-time and --heading");
-    }
-    options.reference_seconds = Number("--calib-seconds", a.calib_seconds);
-    if (!(options.reference_seconds > 0.0)) {
-      throw InputError("--calib-seconds", a.calib_seconds, " must be > 0 (s)");
-    }
-    options.calibration_source = CalibrationSource::kCaptureReference;
-  } else if (calib == "pose") {
-    if (a.heading.empty()) {
-      throw InputError("--heading", "required with --calib pose",
-                       capture.reference.empty() ? " (the capture has no reference)" : "",
-                       ": aligned:SENSOR@TIME, forward:SENSOR:X,Y,Z or given:FILE.json");
-    }
-    std::string problem;
-    if (!ParseCalibrationPose(a.calib_pose, &options.calibration, &problem)) {
-      throw InputError("--calib-pose", problem);
-    }
-    if (!ParseHeadingSpec(a.heading, &options.calibration, &problem)) {
-      throw InputError("--heading", problem);
-    }
-    options.calibration.pose_time_s = Number("--calib-time", a.calib_time);
-    options.calibration.pose_window_s = Number("--calib-window", a.calib_window);
-    if (!(options.calibration.pose_window_s >= 0.0)) {
-      throw InputError("--calib-window", a.calib_window, " must be >= 0 (s)");
-    }
-    options.calibration_source = CalibrationSource::kDeclared;
-    if (options.calibration.pose == ReferencePoseKind::kGiven) inputs.push_back(a.calib_pose);
-    if (a.heading.rfind("given:", 0) == 0) inputs.push_back(a.heading.substr(6));
-  } else {
-    throw InputError("--calib", "'", calib, "' must be reference or pose");
-  }
+  ChooseCalibration(a, capture, person, &options, &inputs);
   std::string problem;
   if (!options.Check(&problem)) throw InputError("vipcap sip", "invalid options: ", problem);
 
@@ -165,8 +233,10 @@ void RegisterSipCommand(CLI::App& app, CommandRegistry& registry) {
   cmd->add_option("--rate", a->rate_hz, "Output and solver rate (Hz), 3DPW's 60 by default")
       ->capture_default_str();
   cmd->add_option("--calib", a->calib,
-                  "reference (the capture's reference motion, default when it has one) or pose "
-                  "(declared pose + --heading)");
+                  "declared (capture.json's persons[i].calibration; the default), pose (--calib-pose "
+                  "+ --heading) or reference (the reference motion: an upper bound, on request only)");
+  cmd->add_option("--headings", a->headings,
+                  "--calib declared with heading video/shared: the heading.json `vipcap run` wrote");
   cmd->add_option("--calib-seconds", a->calib_seconds,
                   "--calib reference: length of the calibration segment from the start (s)")
       ->capture_default_str();

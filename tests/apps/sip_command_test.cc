@@ -42,8 +42,15 @@ TEST(SipCommandTest, SynthThenSipThenEval) {
   const auto before = Snapshot(capture);
   ASSERT_GE(before.size(), 3u);
 
+  // An IMU-only capture with independent random headings declares no calibration (nothing could
+  // give them): no silent reference — an error that names capture.json and the ways out.
+  EXPECT_EQ(RunCommand(vipcap + " sip " + capture + " --out " + tmp.File("none") + " --quiet", &out), 1);
+  EXPECT_EQ(Lines(out), 1) << out;
+  testing::ExpectContains(out, {"capture.json", "no calibration declared", "--calib reference", "upper bound"});
+
+  // The reference motion on request: the upper bound the CLI plumbing is tested with here.
   const std::string dir = tmp.File("sip");
-  ASSERT_EQ(RunCommand(vipcap + " sip " + capture + " --out " + dir + " --quiet", &out), 0) << out;
+  ASSERT_EQ(RunCommand(vipcap + " sip " + capture + " --out " + dir + " --quiet --calib reference", &out), 0) << out;
   // --quiet: no progress; the solver's full report (stderr) and the one-line summary (stdout).
   EXPECT_EQ(out.find("[sip]"), std::string::npos) << out;
   testing::ExpectContains(out, {"person0: ", "linear solver", "orientation RMS", "result.npz"});
@@ -90,7 +97,7 @@ TEST(SipCommandTest, SynthThenSipThenEval) {
   EXPECT_LT(eval["pooled"]["sip"]["sip_joint_angular_error_deg"].get<double>(), 30.0);
 
   // SOP into the same folder (its own outputs may be replaced).
-  ASSERT_EQ(RunCommand(vipcap + " sip " + capture + " --out " + dir + " --mode sop --quiet", &out),
+  ASSERT_EQ(RunCommand(vipcap + " sip " + capture + " --out " + dir + " --mode sop --quiet --calib reference", &out),
             0)
       << out;
   const Result sop = ReadResult(dir + "/result.npz");
@@ -109,6 +116,8 @@ TEST(SipCommandTest, SynthThenSipThenEval) {
       {"--heading north", {"--heading", "north"}},
       {"--calib-pose standing --heading forward:back:0,0,1", {"--calib-pose", "standing"}},
       {"--calib reference --heading forward:back:0,0,1", {"--calib"}},
+      {"--calib declared --heading forward:back:0,0,1", {"--calib", "declared"}},
+      {"--calib reference --headings h.json", {"--headings"}},
       {"--rate -5", {"--rate", "-5"}},
       {"--iterations x", {"--iterations", "x"}},
       {"--calib-window soon --heading forward:back:0,0,1", {"--calib-window", "soon"}},
@@ -124,13 +133,43 @@ TEST(SipCommandTest, SynthThenSipThenEval) {
     testing::ExpectContains(out, b.parts);
   }
   // --out inside the capture so that result.npz would replace the reference: refused.
-  EXPECT_EQ(RunCommand(vipcap + " sip " + capture + " --out " + capture + "/reference --quiet", &out),
+  EXPECT_EQ(RunCommand(vipcap + " sip " + capture + " --out " + capture + "/reference --quiet --calib reference", &out),
             1);
   EXPECT_EQ(Lines(out), 1) << out;
   EXPECT_NE(out.find("result.npz"), std::string::npos) << out;
 
   // The capture's files are untouched (same set, same bytes).
   EXPECT_EQ(Snapshot(capture), before);
+}
+
+// A capture whose declaration says the headings come from the video: `vipcap sip` says how to get
+// them, then takes them from the heading.json `vipcap run` wrote (the same calibration).
+TEST(SipCommandTest, DeclaredVideoHeadingsFromARun) {
+  VIPCAP_REQUIRE_BINARY();
+  TempDir tmp;
+  std::string out;
+  const std::string capture = tmp.File("capture");
+  ASSERT_EQ(RunCommand(vipcap + " synth --motion builtin:walk --seconds 4 --video-rate 15 --seed 3 "
+                                "--no-validation-sensors --quiet --out " + capture, &out), 0) << out;
+  EXPECT_EQ(RunCommand(vipcap + " sip " + capture + " --out " + tmp.File("s0") + " --quiet", &out), 1);
+  testing::ExpectContains(out, {"capture.json", "heading", "video", "vipcap run", "--headings"});
+
+  std::ofstream(tmp.File("config.json")) << R"({"fusion": {"link": "world"}})";
+  ASSERT_EQ(RunCommand(vipcap + " run " + capture + " --camera reference --quiet --config " +
+                           tmp.File("config.json") + " --out " + tmp.File("work"), &out), 0) << out;
+  ASSERT_EQ(RunCommand(vipcap + " sip " + capture + " --out " + tmp.File("s1") + " --quiet --headings " +
+                           tmp.File("work/heading.json"), &out), 0) << out;
+  std::ifstream heading_in(tmp.File("work/heading.json")), calib_in(tmp.File("s1/calibration.json"));
+  const nlohmann::json heading = nlohmann::json::parse(heading_in), calib = nlohmann::json::parse(calib_in);
+  std::map<std::string, double> found;
+  for (const auto& s : calib["sensors"]) found[s["name"].get<std::string>()] = s["heading_deg"].get<double>();
+  ASSERT_EQ(heading["persons"][0]["sensors"].size(), found.size());
+  for (const auto& s : heading["persons"][0]["sensors"]) {
+    const std::string name = s["name"].get<std::string>();
+    ASSERT_EQ(found.count(name), 1u) << name;
+    const double d = std::remainder(found[name] - s["heading_deg"].get<double>(), 360.0);
+    EXPECT_NEAR(d, 0.0, 1e-6) << name;
+  }
 }
 
 }  // namespace
