@@ -125,6 +125,11 @@ void RegisterBenchCommands(CLI::App& app, CommandRegistry& registry) {
   acc->add_flag("!--no-leave-one-out", args->options.leave_one_out,
                 "use the default prior instead of leave-one-out priors");
   acc->add_option("--work", args->options.work_folder, "keep captures and priors here");
+  acc->add_option("--calib-still", args->options.calibration_still_s,
+                  "still T-pose before each motion, declared in capture.json (s)")
+      ->capture_default_str();
+  acc->add_flag("!--no-reference-rows", args->options.reference_rows,
+                "leave out the reference-calibrated rows (the upper bound)");
   acc->add_flag("--quiet", args->quiet, "no progress on stderr");
   acc->callback([args, &registry] { registry.Select([args] { return RunAccuracy(*args); }); });
 

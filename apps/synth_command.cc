@@ -31,9 +31,12 @@ int RunSynth(SynthArgs args) {
     throw InputError("--keypoints", "'", args.keypoints, "' must be BODY_25 or COCO_18");
   }
   args.options.video = !args.no_video;
-  // The routine by default where there is a video to estimate the headings from (capture.json
-  // calibration "video"/"shared"); an IMU-only capture has no heading it could declare.
-  if (args.options.calibration_still_s < 0.0) args.options.calibration_still_s = args.no_video ? 0.0 : 1.0;
+  // The routine by default where its declaration can give the headings: a video (capture.json
+  // calibration "video"/"shared") or a shared inertial frame (IMU-only: "forward:back:0,0,1");
+  // IMU-only independent headings have none they could declare.
+  if (args.options.calibration_still_s < 0.0) {
+    args.options.calibration_still_s = args.no_video && !args.options.shared_inertial_heading ? 0.0 : 1.0;
+  }
   args.options.validation_sensors = !args.no_validation;
   args.options.gyro = !args.no_gyro;
   std::string problem;
@@ -93,12 +96,12 @@ void RegisterSynthCommand(CLI::App& app, CommandRegistry& registry) {
   o.calibration_still_s = -1.0;  // resolved after parsing: 1 s with video, 0 without
   cmd->add_option("--calib-still", o.calibration_still_s,
                   "Still T-pose at the start of every wearer's motion (s; 0 = no calibration routine; "
-                  "default 1 with video, 0 with --no-video)");
+                  "default 1 with video or --shared-heading, else 0)");
   cmd->add_option("--calib-blend", o.calibration_blend_s, "Blend from the T-pose into the motion (s)")
       ->capture_default_str();
   cmd->add_flag("--shared-heading", o.shared_inertial_heading,
                 "One inertial heading per wearer (magnetometer-synced suit; capture.json heading "
-                "\"shared\") instead of independent headings (\"video\")");
+                "\"shared\", IMU-only \"forward:back:0,0,1\") instead of independent headings (\"video\")");
   cmd->add_flag("--force", args->force,
                 "Replace a previous `vipcap synth` output in --out (other files are kept)");
   cmd->add_flag("--quiet", args->quiet, "No progress on stderr");

@@ -585,15 +585,23 @@ int AddCalibrationRoutine(const BodyModel& model, const SynthOptions& options, S
   return routine;
 }
 
-// capture.json's declaration of the routine (none without one, and none for an IMU-only capture:
-// no heading the synthetic data could declare).
+// capture.json's declaration of the routine (none without one). With video: "video" or
+// "shared". IMU-only: a shared inertial frame is declared as the back sensor's z axis pointing
+// forward in the pose (its bone's forward axis; the mounting offset makes that declaration as
+// wrong as a real strap's), independent headings not at all (nothing could give them).
 std::optional<CaptureCalibration> RoutineDeclaration(const SynthOptions& o) {
-  if (RoutineFrames(o) == 0 || !o.video) return std::nullopt;
+  if (RoutineFrames(o) == 0 || (!o.video && !o.shared_inertial_heading)) return std::nullopt;
   CaptureCalibration cal;
   cal.pose = "tpose";
   cal.start_s = 0.1;  // inside the still T-pose, away from its ends
   cal.duration_s = std::max(0.05, o.calibration_still_s - 0.2);
-  cal.heading = o.shared_inertial_heading ? "shared" : "video";
+  if (o.video) {
+    cal.heading = o.shared_inertial_heading ? "shared" : "video";
+    return cal;
+  }
+  for (const SynthSensorSpec& s : SynthSensorLayout(o.validation_sensors)) {
+    if (s.bone == kPelvis && s.role == SensorRole::kTracking) cal.heading = StrCat("forward:", s.name, ":0,0,1");
+  }
   return cal;
 }
 

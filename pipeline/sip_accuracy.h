@@ -33,13 +33,20 @@ struct SipAccuracyOptions {
   double prior_weight = -1.0;            // ≥ 0: overrides SipOptions' default
   bool estimate_acc_bias = true;         // calibration estimates accelerometer biases
   bool leave_one_out = true;          // prior from the other motions (else the default prior)
+  double calibration_still_s = 1.0;   // the still T-pose before each motion (s), ≥ 0.3
+  bool reference_rows = true;         // also the reference-calibrated rows (an upper bound)
   std::string work_folder;            // where captures and priors are written ("" = a temp dir)
   bool Check(std::string* problem = nullptr) const;
 };
 
+// The rows' calibration: the declared routine (the estimate) or the reference (an upper bound).
+inline constexpr const char* kSipBenchDeclared = "declared";
+inline constexpr const char* kSipBenchReference = "reference (upper bound)";
+
 struct SipAccuracyRow {
   std::string motion;   // file name
   std::string mode;     // "sop" / "sip"
+  std::string calibration;  // kSipBenchDeclared or kSipBenchReference
   int frames = 0;
   double tracking_angle_deg = 0.0;
   double tracking_position_cm = 0.0;
@@ -55,8 +62,9 @@ struct SipAccuracyRow {
 std::string WriteLeaveOneOutPrior(const std::vector<std::string>& motions, size_t skip,
                                   const std::string& folder);
 
-// Runs the experiment; progress on stderr unless quiet. Rows per motion (sop, sip), then the
-// mean over motions ("mean").
+// Runs the experiment; progress on stderr unless quiet. Rows per motion (declared, then
+// reference; sop, sip each), then the means over motions ("mean"). The motion is evaluated
+// after the routine.
 std::vector<SipAccuracyRow> RunSipAccuracy(const SipAccuracyOptions& options, bool quiet = true);
 // Markdown tables with units in the header: the summary, then the angle per sensor.
 std::string FormatSipAccuracyTable(const std::vector<SipAccuracyRow>& rows,

@@ -142,6 +142,31 @@ TEST(SipCommandTest, SynthThenSipThenEval) {
   EXPECT_EQ(Snapshot(capture), before);
 }
 
+// An IMU-only suit with one inertial frame: synth declares the SIP routine (T-pose, the back
+// sensor's z forward) and `vipcap sip` calibrates from it by default, reading no reference.
+TEST(SipCommandTest, SharedFrameImuOnlyFromTheDeclaredRoutine) {
+  VIPCAP_REQUIRE_BINARY();
+  TempDir tmp;
+  std::string out;
+  const std::string capture = tmp.File("capture");
+  ASSERT_EQ(RunCommand(vipcap + " synth --motion builtin:walk --seconds 4 --no-video --shared-heading "
+                                "--profile realistic --seed 2 --quiet --out " + capture, &out), 0) << out;
+  std::ifstream manifest_in(capture + "/capture.json");
+  const nlohmann::json manifest = nlohmann::json::parse(manifest_in);
+  EXPECT_EQ(manifest["persons"][0]["calibration"]["heading"], "forward:back:0,0,1");
+  ASSERT_EQ(RunCommand(vipcap + " sip " + capture + " --out " + tmp.File("sip"), &out), 0) << out;
+  EXPECT_EQ(out.find("upper bound"), std::string::npos) << out;  // not the reference
+  std::ifstream calib_in(tmp.File("sip/calibration.json"));
+  const nlohmann::json calib = nlohmann::json::parse(calib_in);
+  EXPECT_NE(calib.dump().find("forward"), std::string::npos) << calib.dump();
+  // Joint angles are free of the IMU-only heading gauge: SIP well below a random pose's ~60°.
+  ASSERT_EQ(RunCommand(vipcap + " eval --quiet --pred " + tmp.File("sip/result.npz") + " --ref " +
+                           capture + "/reference/result.npz --out " + tmp.File("eval.json"), &out), 0) << out;
+  std::ifstream eval_in(tmp.File("eval.json"));
+  const nlohmann::json eval = nlohmann::json::parse(eval_in);
+  EXPECT_LT(eval["pooled"]["sip"]["sip_joint_angular_error_deg"].get<double>(), 30.0);
+}
+
 // A capture whose declaration says the headings come from the video: `vipcap sip` says how to get
 // them, then takes them from the heading.json `vipcap run` wrote (the same calibration).
 TEST(SipCommandTest, DeclaredVideoHeadingsFromARun) {
