@@ -157,6 +157,8 @@ void RegisterBenchCommands(CLI::App& app, CommandRegistry& registry) {
   vis->add_option("--colmap", vo.colmap_executable, "COLMAP executable")->capture_default_str();
   vis->add_option("--colmap-threads", vo.colmap_threads, "COLMAP threads per step, -1 = all")
       ->capture_default_str();
+  vis->add_flag("--reference-calibration", vo.reference_calibration,
+                "SIP calibrated from the reference motion (an upper bound) instead of the declared routine");
   vis->add_option("--sip-iterations", vo.sip_iterations, "LM iterations per SIP phase")
       ->capture_default_str();
   vis->add_option("--work", vo.work_folder, "keep the captures and COLMAP runs here");

@@ -20,7 +20,9 @@
 #include "datasets/capture.h"
 #include "datasets/evaluation.h"
 #include "datasets/openpose.h"
+#include "pipeline/associate_stage.h"
 #include "pipeline/camera_stage.h"
+#include "pipeline/heading_stage.h"
 #include "pipeline/inertial_stage.h"
 #include "vision/camera_smoothing.h"
 #include "vision/colmap_runner.h"
@@ -90,8 +92,10 @@ TrajectoryRow ScoreTrajectory(const std::string& method, const SynthCapture& syn
   return row;
 }
 
-SynthOptions MakeSynthOptions(const VisionAccuracyOptions& o, double seconds) {
+// routine_s: the wearers' still T-pose first (s; the main capture's SIP calibrates from it).
+SynthOptions MakeSynthOptions(const VisionAccuracyOptions& o, double seconds, double routine_s = 0.0) {
   SynthOptions so;
+  so.calibration_still_s = routine_s;
   so.motion = o.motion;
   so.people = o.people;
   so.bystanders = o.bystanders;
@@ -105,6 +109,20 @@ SynthOptions MakeSynthOptions(const VisionAccuracyOptions& o, double seconds) {
   so.image_height = o.image_height;
   so.validation_sensors = false;
   return so;
+}
+
+// The generator's camera as a trajectory file (where the bench's own camera failed).
+CameraTrajectoryFile SynthTrajectory(const SynthCapture& synth) {
+  CameraTrajectoryFile t;
+  t.method = "reference";
+  t.image_width = synth.intrinsics.image_width;
+  t.image_height = synth.intrinsics.image_height;
+  t.camera_matrix = synth.intrinsics.camera_matrix;
+  t.cam_from_world = synth.cam_from_world;
+  t.valid.assign(synth.cam_from_world.size(), true);
+  t.rms_px.assign(synth.cam_from_world.size(), std::numeric_limits<double>::quiet_NaN());
+  t.num_tags.assign(synth.cam_from_world.size(), 0);
+  return t;
 }
 
 }  // namespace
@@ -275,7 +293,7 @@ VisionAccuracyReport RunVisionAccuracy(const VisionAccuracyOptions& options, boo
   if (options.apriltag) {
     // (a) AprilTag on the main capture.
     Progress::Message(kStage, "synthesising the main capture", quiet);
-    const SynthCapture synth = SynthesizeCapture(MakeSynthOptions(options, options.seconds));
+    const SynthCapture synth = SynthesizeCapture(MakeSynthOptions(options, options.seconds, 1.0));
     const std::string folder = (work / "capture").string();
     WriteSynthCapture(synth, folder, SynthOverwrite::kReplacePrevious, quiet);
     const Capture capture = ReadCapture(folder);
@@ -313,11 +331,29 @@ VisionAccuracyReport RunVisionAccuracy(const VisionAccuracyOptions& options, boo
 
     if (options.association) {
       // (c) SIP per wearer, then the association with two cameras.
+      // The declared T-pose and the headings from the video (the AprilTag camera; the reference
+      // camera only where AprilTag failed): no reference in the estimate.
+      const CameraTrajectoryFile heading_camera = camera_ok ? camera.trajectory : SynthTrajectory(synth);
+      const std::vector<PersonHeadingEstimate> headings =
+          options.reference_calibration
+              ? std::vector<PersonHeadingEstimate>()
+              : EstimateVideoHeadings(capture, PersonsWithVideoHeading(capture), heading_camera,
+                                      ReadCaptureDetections(capture), AssociateStageOptions(),
+                                      HeadingStageOptions(), true);
+      VIPCAP_CHECK(options.reference_calibration || headings.size() == capture.persons.size(),
+                   "vision-accuracy: headings for ", headings.size(), " of ", capture.persons.size(),
+                   " wearers");
       std::vector<WearerJoints> wearers;
-      for (const CapturePerson& p : capture.persons) {
+      for (size_t i = 0; i < capture.persons.size(); ++i) {
+        const CapturePerson& p = capture.persons[i];
         Progress::Message(kStage, "SIP for " + p.id, quiet);
         InertialStageOptions sip;
-        sip.calibration_source = CalibrationSource::kCaptureReference;
+        if (options.reference_calibration) {
+          sip.calibration_source = CalibrationSource::kCaptureReference;
+        } else {
+          sip.calibration_source = CalibrationSource::kDeclared;
+          ApplyHeadingEstimate(capture, static_cast<int>(i), headings[i], &sip.calibration);
+        }
         sip.sip.iterations = options.sip_iterations;
         sip.sip.sop_iterations = options.sip_iterations;
         const InertialStageOutput stage = RunInertialStage(capture, p.id, sip, true);
@@ -342,7 +378,8 @@ VisionAccuracyReport RunVisionAccuracy(const VisionAccuracyOptions& options, boo
                                       " unlabelled (no body within 25 px median or two bodies "
                                       "alike)");
       if (!camera_ok) {
-        report.detections_note += "; AprilTag gave no camera: reference-camera rows only";
+        report.detections_note += "; AprilTag gave no camera: reference-camera rows only (and "
+                                  "the headings from the reference camera)";
       }
       for (const bool use_reference : {false, true}) {
         if (!use_reference && !camera_ok) continue;
@@ -445,7 +482,11 @@ std::string Settings(const VisionAccuracyOptions& o) {
       << o.people << " wearers + " << o.bystanders << " bystanders, " << o.image_width << "x"
       << o.image_height << " at " << o.video_rate_hz << " Hz; main capture " << o.seconds
       << " s, COLMAP capture " << o.colmap_seconds << " s; SIP " << o.sip_iterations
-      << " LM iterations per phase, calibrated from the reference's first 2 s.";
+      << " LM iterations per phase, calibrated "
+      << (o.reference_calibration
+              ? "from the reference's first 2 s (an upper bound, not an estimate)."
+              : "from the declared T-pose (1 s, first) with the headings from the video (heading "
+                "stage on the AprilTag camera): no reference in the estimate.");
   return out.str();
 }
 

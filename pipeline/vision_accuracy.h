@@ -106,6 +106,8 @@ struct VisionAccuracyOptions {
   std::string colmap_executable = "colmap";  // bare name ($PATH) or path
   int colmap_threads = -1;              // COLMAP threads per step; −1 = all cores
   int sip_iterations = 20;              // LM iterations per SIP phase, ≥ 1
+  bool reference_calibration = false;   // SIP calibrated from the reference motion (an upper
+                                        // bound) instead of the declared T-pose + video headings
   std::string work_folder;              // captures, COLMAP runs and, for diagnostics, the SIP
                                         // results, labels.json, camera_apriltag.json and
                                         // association_{apriltag,reference}.json ("" = a temp
