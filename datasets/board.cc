@@ -157,6 +157,15 @@ Board MakeGridBoard(const BoardGrid& grid, const std::string& family) {
   return board;
 }
 
+// "up": [x, y, z], a non-zero direction in the board frame (normalised here).
+Eigen::Vector3d ParseUp(const json& up, const std::string& path) {
+  if (!up.is_array() || up.size() != 3) throw InputError(path, "key 'up' must be [x, y, z]");
+  Eigen::Vector3d v;
+  for (int k = 0; k < 3; ++k) v[k] = GetNumber(up[k], path, StrCat("up[", k, "]"));
+  if (!(v.norm() > 1e-9)) throw InputError(path, "key 'up' must be a non-zero direction");
+  return v.normalized();
+}
+
 Board ParseBoardJson(const std::string& text, const std::string& path) {
   json doc;
   try {
@@ -165,7 +174,7 @@ Board ParseBoardJson(const std::string& text, const std::string& path) {
     throw InputError(path, "not valid JSON (truncated file?): ", e.what());
   }
   if (!doc.is_object()) throw InputError(path, "top level must be a JSON object");
-  RejectUnknownKeys(doc, {"format", "family", "tag_size_m", "tags", "grid"}, path, "");
+  RejectUnknownKeys(doc, {"format", "family", "tag_size_m", "tags", "grid", "up"}, path, "");
   if (doc.contains("format")) {
     if (!doc["format"].is_string() || doc["format"].get<std::string>() != "vipcap-board") {
       throw InputError(path, "key 'format' must be \"vipcap-board\"");
@@ -222,6 +231,7 @@ Board ParseBoardJson(const std::string& text, const std::string& path) {
       board.tags.push_back(out);
     }
   }
+  if (doc.contains("up")) board.up_in_board = ParseUp(doc["up"], path);
   std::string problem;
   if (!board.Check(&problem)) throw InputError(path, problem);
   return board;
@@ -245,6 +255,10 @@ void WriteBoardJson(const std::string& path, const Board& board) {
     entry["id"] = tag.id;
     entry["corners"] = std::move(corners);
     doc["tags"].push_back(std::move(entry));
+  }
+  if (board.up_in_board) {
+    const Eigen::Vector3d& u = *board.up_in_board;
+    doc["up"] = json::array({u.x(), u.y(), u.z()});
   }
   WriteTextAtomically(path, doc.dump(1) + "\n");
 }

@@ -16,6 +16,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -32,6 +33,10 @@ struct Board {
   std::string family = "tag36h11";  // libapriltag family name
   double tag_size_m = 0.0;          // outer black square edge (m), > 0
   std::vector<BoardTag> tags;       // unique ids, in file order
+  // The board-frame direction that points straight up (against gravity), where the board is
+  // mounted level (board.json "up"; e.g. (0, −1, 0) for an upright grid board on a wall, (0, 0,
+  // −1) for one lying face up on the floor). Unit. Unset: the board's tilt is unknown.
+  std::optional<Eigen::Vector3d> up_in_board;
 
   // nullptr if the board has no tag with that id.
   const BoardTag* Find(int id) const;

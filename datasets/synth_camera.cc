@@ -244,6 +244,7 @@ void PlanCameraAndBoards(const BodyModel& model, const CentroidPath& centroid,
   board = Board();
   board.family = "tag36h11";
   board.tag_size_m = o.tag_size_m;
+  board.up_in_board = Eigen::Vector3d::UnitY();  // the corners are in F^G: y is up
   // One panel centred at q (x, z), its front facing `normal` (x, z).
   auto add_panel = [&](const Eigen::Vector2d& q, const Eigen::Vector2d& normal) {
     const Eigen::Vector3d z_b = -Eigen::Vector3d(normal.x(), 0.0, normal.y()).normalized();

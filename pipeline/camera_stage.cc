@@ -316,6 +316,29 @@ CameraTrajectoryFile RunAprilTagTrajectory(const Capture& capture,
   return t;
 }
 
+namespace {
+
+// A board mounted level ("up" in board.json): the trajectory turned from the board's frame into
+// one whose +y is up (the smallest rotation taking `up` to +y; about x where they are opposite),
+// so that it is F^G up to a heading the video-heading stage does not need. Invalid frames keep
+// the identity.
+void TurnBoardTrajectoryUp(const Board& board, CameraTrajectoryFile* t) {
+  if (!board.up_in_board) return;
+  const Eigen::Vector3d up = *board.up_in_board;
+  const Eigen::Matrix3d world_from_board =
+      up.dot(Eigen::Vector3d::UnitY()) < -1.0 + 1e-12
+          ? Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix()
+          : Eigen::Quaterniond::FromTwoVectors(up, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  Eigen::Matrix4d board_from_world = Eigen::Matrix4d::Identity();
+  board_from_world.topLeftCorner<3, 3>() = world_from_board.transpose();
+  for (int f = 0; f < t->num_frames(); ++f) {
+    if (t->valid[f]) t->cam_from_world[f] = t->cam_from_world[f] * board_from_world;
+  }
+  t->gravity_aligned = true;
+}
+
+}  // namespace
+
 CameraStageOutput RunCameraStage(const Capture& capture, const CameraStageOptions& options,
                                  bool quiet) {
   std::string problem;
@@ -426,6 +449,9 @@ CameraStageOutput RunCameraStage(const Capture& capture, const CameraStageOption
     s.colmap_report = run.BriefReport();
     s.colmap_registered = t.num_valid();
     out.trajectory = std::move(t);
+  }
+  if (!capture.board.empty() && out.trajectory.metric) {  // AprilTag, or COLMAP aligned to it
+    TurnBoardTrajectoryUp(ReadCaptureBoard(capture), &out.trajectory);
   }
   s.num_frames = out.trajectory.num_frames();
   s.num_valid = out.trajectory.num_valid();

@@ -118,6 +118,7 @@ void WriteCameraTrajectory(const std::string& path, const CameraTrajectoryFile& 
   j["version"] = kVersion;
   j["method"] = t.method;
   j["metric"] = t.metric;
+  j["gravity_aligned"] = t.gravity_aligned;
   j["image_width"] = t.image_width;
   j["image_height"] = t.image_height;
   json K = json::array();
@@ -145,8 +146,8 @@ void WriteCameraTrajectory(const std::string& path, const CameraTrajectoryFile& 
   j["frames"] = frames;
   // Keys in the documented order: nlohmann sorts object keys, so build the text by hand.
   std::string text = "{\n";
-  const char* order[] = {"format", "version", "method", "metric", "image_width", "image_height",
-                         "camera_matrix", "distortion_coefficients"};
+  const char* order[] = {"format", "version", "method", "metric", "gravity_aligned", "image_width",
+                         "image_height", "camera_matrix", "distortion_coefficients"};
   for (const char* key : order) text += "  \"" + std::string(key) + "\": " + j[key].dump() + ",\n";
   text += "  \"frames\": [\n";
   for (size_t f = 0; f < frames.size(); ++f) {
@@ -169,8 +170,8 @@ CameraTrajectoryFile ReadCameraTrajectory(const std::string& path) {
     throw InputError(path, "invalid JSON: ", e.what());
   }
   if (!j.is_object()) throw InputError(path, "must be a JSON object");
-  CheckKeys(j, {"format", "version", "method", "metric", "image_width", "image_height",
-                "camera_matrix", "distortion_coefficients", "frames"}, "", path);
+  CheckKeys(j, {"format", "version", "method", "metric", "gravity_aligned", "image_width",
+                "image_height", "camera_matrix", "distortion_coefficients", "frames"}, "", path);
   const json& format = Get(j, "format", "", path);
   if (!format.is_string() || format.get<std::string>() != kFormat) {
     throw InputError(path, "format: must be \"", kFormat, "\"");
@@ -187,6 +188,11 @@ CameraTrajectoryFile ReadCameraTrajectory(const std::string& path) {
   const json& metric = Get(j, "metric", "", path);
   if (!metric.is_boolean()) throw InputError(path, "metric: must be true or false");
   t.metric = metric.get<bool>();
+  t.gravity_aligned = t.method == "reference";  // optional key; a reference is in F^G
+  if (j.contains("gravity_aligned")) {
+    if (!j["gravity_aligned"].is_boolean()) throw InputError(path, "gravity_aligned: must be true or false");
+    t.gravity_aligned = j["gravity_aligned"].get<bool>();
+  }
   t.image_width = GetInt(Get(j, "image_width", "", path), "image_width", path);
   t.image_height = GetInt(Get(j, "image_height", "", path), "image_height", path);
   const std::vector<double> K = GetNumbers(Get(j, "camera_matrix", "", path), "camera_matrix", 9, path);

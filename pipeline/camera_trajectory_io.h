@@ -23,6 +23,9 @@ namespace vipcap {
 struct CameraTrajectoryFile {
   std::string method;                       // "apriltag", "colmap", "reference"
   bool metric = true;                       // false: up to an unknown similarity
+  // The world's +y points up (against gravity): a board with "up" (its trajectory turned so), the
+  // reference, or a given trajectory that says so. Its heading about gravity is arbitrary.
+  bool gravity_aligned = false;
   int image_width = 0, image_height = 0;
   Eigen::Matrix3d camera_matrix = Eigen::Matrix3d::Identity();
   Eigen::VectorXd distortion = Eigen::VectorXd::Zero(5);

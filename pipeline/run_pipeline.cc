@@ -147,7 +147,7 @@ void BindConfig(Binder& b, RunConfig& c) {
          "apriltag, colmap, given, reference");
   b.Field("trajectory", c.trajectory, "camera = given: camera_trajectory.json (relative to the capture)");
   b.Field("calibration", c.calibration,
-          "IMU calibration: declared (capture.json persons[i].calibration, else inertial.calibration), "
+          "IMU calibration: declared (capture.json persons[i].calibration, else inertial.pose + inertial.heading), "
           "reference (the ground truth's motion: an upper bound, never a result); auto = declared");
   b.Section("camera_stage", [&](Binder& s) {
     s.Section("detector", [&](Binder& d) {
@@ -202,8 +202,10 @@ void BindConfig(Binder& b, RunConfig& c) {
     s.Field("rate_hz", o.rate_hz, "solver and _60Hz output rate (Hz)");
     s.Field("reference_seconds", o.reference_seconds, "calibration = reference: segment length (s)");
     s.Field("prior", o.prior, "pose prior of SIP and the fusion: default or a prior JSON");
-    s.Field("pose_time_s", o.calibration.pose_time_s, "declared: start of the still pose (IMU clock, s)");
-    s.Field("pose_window_s", o.calibration.pose_window_s, "declared: averaging window (s)");
+    s.Field("pose", c.declared_pose, "for persons capture.json declares no calibration: the still pose (tpose, apose, npose, FILE.npy)");
+    s.Field("heading", c.declared_heading, "... and its heading (video, shared, aligned:S@T, forward:S:x,y,z, given:FILE; \"\" = none)");
+    s.Field("pose_time_s", o.calibration.pose_time_s, "... start of the still pose (IMU clock, s)");
+    s.Field("pose_window_s", o.calibration.pose_window_s, "... averaging window (s)");
     s.Field("estimate_acc_bias", o.calibration.estimate_acc_bias, "accelerometer bias from still windows");
     s.Section("sip", [&](Binder& d) {
       SipOptions& p = o.sip;
@@ -375,10 +377,34 @@ class Fingerprint {
 void AddCalibrationFiles(const Capture& capture, int person, Fingerprint* fp) {
   const auto& cal = capture.persons[person].calibration;
   if (!cal) return;
+  // The declaration itself (capture.json's is in the manifest; the run configuration's is not).
+  fp->Add(StrCat(cal->pose, "|", cal->start_s, "|", cal->duration_s, "|", cal->heading));
   if (cal->pose.size() > 4 && cal->pose.compare(cal->pose.size() - 4, 4, ".npy") == 0) {
     fp->AddFile(capture.Resolve(cal->pose));
   }
   if (cal->heading.rfind("given:", 0) == 0) fp->AddFile(capture.Resolve(cal->heading.substr(6)));
+}
+
+// Persons capture.json declares no calibration for take the run configuration's
+// (inertial.pose / heading / pose_time_s / pose_window_s), in memory only.
+void ApplyConfigCalibration(const RunConfig& config, Capture* capture) {
+  if (config.declared_heading.empty()) return;
+  std::string problem;
+  if (!CheckCalibrationPoseSpec(config.declared_pose, &problem)) {
+    throw InputError("run configuration", "inertial.pose: ", problem);
+  }
+  if (!CheckCalibrationHeadingSpec(config.declared_heading, &problem)) {
+    throw InputError("run configuration", "inertial.heading: ", problem);
+  }
+  for (CapturePerson& p : capture->persons) {
+    if (p.calibration) continue;
+    CaptureCalibration cal;
+    cal.pose = config.declared_pose;
+    cal.start_s = config.inertial.calibration.pose_time_s;
+    cal.duration_s = config.inertial.calibration.pose_window_s;
+    cal.heading = config.declared_heading;
+    p.calibration = cal;
+  }
 }
 
 void AddCaptureBasics(const Capture& capture, Fingerprint* fp) {
@@ -418,10 +444,12 @@ HeadingStageRun RunHeadingStage(const Capture& capture, const RunConfig& config,
   if (!persons.empty()) {
     if (ResolveCameraLink(config.fusion.link, trajectory) != CameraLink::kWorld) {
       throw InputError(capture.ManifestPath(), "key 'persons[", persons[0], "].calibration.heading': \"",
-                       capture.persons[persons[0]].calibration->heading, "\" needs a camera trajectory in ",
-                       "F^G (gravity along y: fusion.link = world); this one is ", trajectory.method,
-                       " (link ", CameraLinkName(ResolveCameraLink(config.fusion.link, trajectory)),
-                       "): give a trajectory in F^G or declare aligned:, forward: or given:");
+                       capture.persons[persons[0]].calibration->heading, "\" needs a gravity-aligned ",
+                       "camera trajectory (y up: a board.json with \"up\", the reference, or a given ",
+                       "trajectory with \"gravity_aligned\": true; then fusion.link auto or world); this one is ",
+                       trajectory.method, trajectory.gravity_aligned ? " (gravity-aligned)" : " (not gravity-aligned)",
+                       ", link ", CameraLinkName(ResolveCameraLink(config.fusion.link, trajectory)),
+                       ": or declare aligned:, forward: or given:");
     }
     Fingerprint fp;
     fp.Add("heading");
@@ -460,7 +488,8 @@ HeadingStageRun RunHeadingStage(const Capture& capture, const RunConfig& config,
       throw InputError(capture.ManifestPath(), "key 'persons[", p, "]': no calibration declared: add ",
                        "\"calibration\": {\"pose\": \"tpose\", \"start_s\": …, \"duration_s\": …, ",
                        "\"heading\": \"video\"} (docs/capture-format.md, \"Calibration\"), or declare it ",
-                       "in the run configuration (inertial.calibration)");
+                       "in the run configuration (inertial.pose, inertial.heading, inertial.pose_time_s, ",
+                       "inertial.pose_window_s)");
     }
     run.inertial.push_back(o);
   }
@@ -492,6 +521,7 @@ CameraTrajectoryFile TrajectoryFromReference(const Capture& capture) {
   CameraTrajectoryFile t;
   t.method = "reference";
   t.metric = true;
+  t.gravity_aligned = true;
   t.image_width = cam.image_width;
   t.image_height = cam.image_height;
   t.camera_matrix = cam.camera_matrix;
@@ -606,6 +636,7 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
   if (!config_in.Check(&problem)) throw Error(StrCat("run configuration: ", problem));
   RunConfig config = config_in;
   Capture capture = ReadCapture(capture_folder);
+  ApplyConfigCalibration(config, &capture);
   if (!capture.video) throw InputError(capture.ManifestPath(), "has no video: `vipcap run` needs one (use `vipcap sip` for IMU-only captures)");
   if (!capture.detections) throw InputError(capture.ManifestPath(), "has no detections: `vipcap run` needs 2D detections");
   if (options.out.empty()) throw InputError("--out", "a work folder is required");
@@ -660,6 +691,7 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
     const auto t = std::chrono::steady_clock::now();
     Fingerprint fp;
     fp.Add("camera");
+    fp.Add("camera v2: gravity_aligned");  // trajectories before it lack the key
     fp.Add(config_json["camera"].dump());
     fp.Add(config_json["camera_stage"].dump());
     AddCaptureBasics(capture, &fp);
@@ -705,6 +737,14 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
       if (brief.empty()) brief = StrCat(trajectory.method, ", ", trajectory.num_valid(), "/", trajectory.num_frames(), " valid");
     }
     stage_done("camera", camera_fp, reuse, t, brief);
+  }
+
+  // A gravity-aligned trajectory (a level board, the reference) is F^G itself when every wearer's
+  // headings come from the video: they are estimated against its heading.
+  if (config.fusion.link == CameraLinkChoice::kAuto && trajectory.gravity_aligned &&
+      config.calibration != "reference" && !capture.persons.empty() &&
+      PersonsWithVideoHeading(capture).size() == capture.persons.size()) {
+    config.fusion.link = CameraLinkChoice::kWorld;
   }
 
   // ---- Time offset (capture.json: "video_time_offset_s": "estimate").

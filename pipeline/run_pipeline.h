@@ -44,9 +44,14 @@ struct RunConfig {
   RunCameraSource camera = RunCameraSource::kAprilTag;  // camera source
   std::string trajectory;             // kGiven: camera_trajectory.json (relative to the capture)
   // "declared" (default; "auto" is the same): each person's capture.json calibration, else
-  // inertial.calibration as configured. "reference": the capture's reference motion — reads
+  // the configuration's declaration (declared_pose / declared_heading). "reference": the capture's reference motion — reads
   // the ground truth, an upper bound for experiments, never a result (labelled in report.json).
   std::string calibration = "declared";
+  // For persons whose capture.json declares no calibration: the routine as the configuration
+  // declares it (inertial.pose / inertial.heading, with inertial.pose_time_s and pose_window_s);
+  // declared_heading "" = none (then such a person is an error).
+  std::string declared_pose = "tpose";
+  std::string declared_heading;
   CameraStageOptions camera_stage;    // detector, board pose, COLMAP
   InertialStageOptions inertial;      // calibration, SIP
   HeadingStageOptions heading;        // capture.json heading "video" / "shared"

@@ -167,6 +167,25 @@ TEST(BoardMalformed, KeysAndTypes) {
                  {"b.json", "'grid'", "must be positive"});
 }
 
+// "up": the board-frame direction that points up where the board is mounted level.
+TEST(Board, UpDirectionParsesNormalisedAndRoundTrips) {
+  const Board b = ParseBoardJson(BoardWith(kTag0, R"("up": [0, -2, 0], )"), "b.json");
+  ASSERT_TRUE(b.up_in_board.has_value());
+  EXPECT_NEAR((*b.up_in_board - Eigen::Vector3d(0, -1, 0)).norm(), 0.0, 1e-15);
+  EXPECT_FALSE(ParseBoardJson(BoardWith(kTag0), "b.json").up_in_board.has_value());
+  testing::TempDir dir;
+  WriteBoardJson(dir.File("b.json"), b);
+  const Board back = ReadBoardJson(dir.File("b.json"));
+  ASSERT_TRUE(back.up_in_board.has_value());
+  EXPECT_EQ(*back.up_in_board, *b.up_in_board);
+  ExpectContains(InputErrorOf([&] { ParseBoardJson(BoardWith(kTag0, R"("up": [0, 0, 0], )"), "b.json"); }),
+                 {"b.json", "'up'", "non-zero"});
+  ExpectContains(InputErrorOf([&] { ParseBoardJson(BoardWith(kTag0, R"("up": [0, 1], )"), "b.json"); }),
+                 {"b.json", "'up' must be [x, y, z]"});
+  ExpectContains(InputErrorOf([&] { ParseBoardJson(BoardWith(kTag0, R"("up": [0, "y", 0], )"), "b.json"); }),
+                 {"b.json", "up[1]"});
+}
+
 TEST(BoardMalformed, GeometryErrorsNameTheTag) {
   // Duplicate id.
   ExpectContains(

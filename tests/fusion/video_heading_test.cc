@@ -146,6 +146,7 @@ TEST(VideoHeading, SharedHeadingAndNoise) {
   const Scene scene = MakeScene(psi, 2.2, 0.0, /*noise_px=*/3.0);
   VideoHeadingOptions options;
   options.shared = true;
+  options.shared_spread_deg = 0.0;  // exactly one heading
   const VideoHeadingResult r = FitVideoHeadings(scene.sensors, 0, scene.k, scene.frames, kRate, options);
   for (size_t s = 0; s < psi.size(); ++s) {
     EXPECT_DOUBLE_EQ(r.heading_rad[s], r.heading_rad[0]);
@@ -155,6 +156,18 @@ TEST(VideoHeading, SharedHeadingAndNoise) {
   // The std is on the scale of the error, not absurdly small or large.
   EXPECT_GT(r.heading_std_deg[0], 0.05);
   EXPECT_LT(r.heading_std_deg[0], 10.0);
+  EXPECT_DOUBLE_EQ(r.shared_heading_rad, r.heading_rad[0]);
+
+  // With the default sync spread (3°) every sensor is refined alone from the shared heading:
+  // they may now differ, each stays near the truth, with a std on the scale of the error.
+  options.shared_spread_deg = 3.0;
+  const VideoHeadingResult spread = FitVideoHeadings(scene.sensors, 0, scene.k, scene.frames, kRate, options);
+  EXPECT_LT(AngleDiffDeg(spread.shared_heading_rad, -1.1), 2.0);
+  for (size_t s = 0; s < psi.size(); ++s) {
+    EXPECT_LT(AngleDiffDeg(spread.heading_rad[s], -1.1), 3.0) << scene.sensors[s].name;
+    EXPECT_GT(spread.heading_std_deg[s], 0.05) << scene.sensors[s].name;
+    EXPECT_LT(spread.heading_std_deg[s], 10.0) << scene.sensors[s].name;
+  }
 }
 
 TEST(VideoHeading, SomeoneElsesDetectionsFitWorse) {

@@ -104,6 +104,41 @@ TEST_F(CameraStageTest, AprilTagTrajectoryMatchesReference) {
   EXPECT_LT(direct.rotation_rmse_deg, raw_error.rotation_rmse_deg);
 }
 
+// A real board's corners are in its own frame, not F^G. Written in a tilted frame with the
+// matching "up", the trajectory comes out gravity-aligned: the up direction seen from every
+// camera is the reference's (its heading about gravity may differ; nothing needs it).
+TEST_F(CameraStageTest, ABoardWithUpGivesAGravityAlignedTrajectory) {
+  Capture capture = ReadCapture(*folder_);
+  Board board = ReadCaptureBoard(capture);
+  const Eigen::Matrix3d board_from_world =
+      (Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.3, 0.5, -0.8).normalized())).toRotationMatrix();
+  for (BoardTag& tag : board.tags) {
+    for (Eigen::Vector3d& c : tag.corners_in_board) c = board_from_world * c;
+  }
+  board.up_in_board = board_from_world * Eigen::Vector3d::UnitY();
+  WriteBoardJson(tmp_->File("tilted_board.json"), board);
+  capture.board = tmp_->File("tilted_board.json");
+  const CameraTrajectoryFile t = RunCameraStage(capture, CameraStageOptions(), true).trajectory;
+  EXPECT_TRUE(t.gravity_aligned);
+  const Result ref = ReadResult(capture.Resolve(capture.reference));
+  double worst_deg = 0.0;
+  int n = 0;
+  for (int f = 0; f < t.num_frames(); ++f) {
+    if (!t.valid[f]) continue;
+    const Eigen::Vector3d up = t.cam_from_world[f].topLeftCorner<3, 3>() * Eigen::Vector3d::UnitY();
+    const Eigen::Vector3d truth = ref.cam_poses[f].topLeftCorner<3, 3>() * Eigen::Vector3d::UnitY();
+    worst_deg = std::max(worst_deg, std::acos(std::min(1.0, up.dot(truth))) * 180.0 / M_PI);
+    ++n;
+  }
+  EXPECT_GT(n, t.num_frames() / 2);
+  EXPECT_LT(worst_deg, 1.0);
+  // Without "up" the same frame stays the board's: tilted, and not claimed to be aligned.
+  board.up_in_board.reset();
+  WriteBoardJson(tmp_->File("tilted_board.json"), board);
+  const CameraTrajectoryFile raw = RunCameraStage(capture, CameraStageOptions(), true).trajectory;
+  EXPECT_FALSE(raw.gravity_aligned);
+}
+
 TEST_F(CameraStageTest, BlankFrameIsInvalid) {
   // A copy of the capture with frame 3 blanked (no tags): that frame invalid, the others not.
   TempDir tmp;
@@ -230,12 +265,14 @@ CameraTrajectoryFile MakeTrajectory() {
 
 TEST(CameraTrajectoryIoTest, RoundTripIsExact) {
   TempDir tmp;
-  const CameraTrajectoryFile t = MakeTrajectory();
+  CameraTrajectoryFile t = MakeTrajectory();
+  t.gravity_aligned = true;
   const std::string path = tmp.File("camera_trajectory.json");
   WriteCameraTrajectory(path, t);
   const CameraTrajectoryFile r = ReadCameraTrajectory(path);
   EXPECT_EQ(r.method, t.method);
   EXPECT_EQ(r.metric, t.metric);
+  EXPECT_TRUE(r.gravity_aligned);
   EXPECT_EQ(r.image_width, t.image_width);
   EXPECT_EQ(r.image_height, t.image_height);
   EXPECT_EQ(r.camera_matrix, t.camera_matrix);

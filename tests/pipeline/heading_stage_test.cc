@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <limits>
 
 #include "body/builtin_model.h"
@@ -15,6 +16,7 @@
 #include "datasets/evaluate_result.h"
 #include "datasets/result.h"
 #include "datasets/synth.h"
+#include "pipeline/camera_trajectory_io.h"
 #include "pipeline/run_pipeline.h"
 #include "tests/pipeline/small_capture.h"
 #include "tests/test_util.h"
@@ -232,6 +234,82 @@ TEST(HeadingJson, RoundTripAndMalformedFiles) {
     const std::string error = testing::InputErrorOf([&] { ParseHeadingJson(text, "work/heading.json"); });
     EXPECT_NE(error.find("work/heading.json"), std::string::npos) << error;
   }
+}
+
+// Headings from the video need to know which way is up in the camera's world: a given trajectory
+// that does not say it is gravity-aligned is refused with the way out. Saying so, the capture
+// runs with its reference deleted (a real recording), and the result, evaluated afterwards
+// against the reference kept aside, is within 15 % (+5 mm) of the reference-calibrated run.
+TEST(HeadingStagePipeline, AReferenceFreeCaptureWithAGivenCamera) {
+  TempDir dir;
+  const std::string full = dir.File("full"), bare = dir.File("bare");
+  WriteSynthCapture(SynthesizeCapture(RoutineCapture(9, false)), full);
+  WriteSynthCapture(SynthesizeCapture(RoutineCapture(9, false)), bare);
+  Capture c = ReadCapture(bare);
+  c.reference.clear();
+  WriteCaptureManifest(c);
+  std::filesystem::remove_all(bare + "/reference");
+  RunConfig config;
+  config.camera = RunCameraSource::kReference;
+  RunOptions options;
+  options.quiet = true;
+  options.out = dir.File("upper");
+  config.calibration = "reference";
+  const RunReport upper = RunPipeline(full, config, options);
+  CameraTrajectoryFile t = ReadCameraTrajectory(dir.File("upper/camera/camera_trajectory.json"));
+  EXPECT_TRUE(t.gravity_aligned);  // the reference is F^G
+  t.method = "apriltag";           // as a user's own trajectory file would come
+  t.gravity_aligned = false;
+  WriteCameraTrajectory(dir.File("given.json"), t);
+  config.calibration = "declared";
+  config.camera = RunCameraSource::kGiven;
+  config.trajectory = dir.File("given.json");
+  options.out = dir.File("given");
+  const std::string error = testing::InputErrorOf([&] { RunPipeline(bare, config, options); });
+  testing::ExpectContains(error, {"capture.json", "calibration.heading", "gravity-aligned", "\"up\""});
+  t.gravity_aligned = true;
+  WriteCameraTrajectory(dir.File("given.json"), t);
+  const RunReport run = RunPipeline(bare, config, options);
+  const double a = Mpjpe(run.result_path, full + "/reference/result.npz");
+  const double b = Mpjpe(upper.result_path, full + "/reference/result.npz");
+  std::printf("[measured] reference deleted, given camera: MPJPE %.1f mm; reference-calibrated "
+              "(upper bound) %.1f mm\n", a, b);
+  EXPECT_LE(a, 1.15 * b + 5.0);
+}
+
+// A capture without the key takes the run configuration's declaration: the same headings as the
+// same declaration in capture.json; a malformed one names the configuration key.
+TEST(HeadingStagePipeline, TheRunConfigurationDeclaresWhatTheCaptureDoesNot) {
+  TempDir dir;
+  const std::string folder = dir.File("capture");
+  SynthOptions o = RoutineCapture(10, false);
+  o.bystanders = 0;
+  o.seconds = 2.0;
+  WriteSynthCapture(SynthesizeCapture(o), folder);
+  Capture c = ReadCapture(folder);
+  const CaptureCalibration declared = *c.persons[0].calibration;
+  RunCapture(folder, dir.File("in_capture"), "declared");
+  c.persons[0].calibration.reset();
+  WriteCaptureManifest(c);
+  RunConfig config;
+  config.camera = RunCameraSource::kReference;
+  config.declared_pose = declared.pose;
+  config.declared_heading = declared.heading;
+  config.inertial.calibration.pose_time_s = declared.start_s;
+  config.inertial.calibration.pose_window_s = declared.duration_s;
+  RunOptions options;
+  options.quiet = true;
+  options.out = dir.File("in_config");
+  RunPipeline(folder, config, options);
+  const auto a = ParseHeadingJson(ReadFileText(dir.File("in_capture/heading.json")), "a");
+  const auto b = ParseHeadingJson(ReadFileText(dir.File("in_config/heading.json")), "b");
+  ASSERT_EQ(a.size(), 1u);
+  ASSERT_EQ(b.size(), 1u);
+  EXPECT_EQ(a[0].heading_rad, b[0].heading_rad);
+  config.declared_heading = "north";
+  options.out = dir.File("bad");
+  testing::ExpectContains(testing::InputErrorOf([&] { RunPipeline(folder, config, options); }),
+                          {"run configuration", "inertial.heading"});
 }
 
 TEST(HeadingStagePipeline, NoDeclarationIsAnErrorNotTheReference) {

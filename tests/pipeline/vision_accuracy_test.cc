@@ -249,14 +249,16 @@ TEST(VisionAccuracyTest, SmallEndToEndRuns) {
   ASSERT_EQ(report.trajectories.size(), 3u);
   const TrajectoryRow& tags = report.trajectories[0];
   EXPECT_EQ(tags.method, "apriltag");
-  EXPECT_EQ(tags.frames, 20);
+  // The wearers' calibration routine first (1 s T-pose + 1 s blend), then the motion.
+  const int frames = static_cast<int>(std::lround((o.seconds + 2.0) * o.video_rate_hz));
+  EXPECT_EQ(tags.frames, frames);
   EXPECT_GE(tags.valid, 10);
   EXPECT_EQ(tags.unaligned.frames, tags.valid);
   EXPECT_TRUE(std::isfinite(tags.sim3.ate_rmse_m));
   // Without the conditioning test: a superset of the frames (the test only removes frames).
   const TrajectoryRow& unconditioned = report.trajectories[1];
   ::vipcap::testing::ExpectContains(unconditioned.method, {"no conditioning"});
-  EXPECT_EQ(unconditioned.frames, 20);
+  EXPECT_EQ(unconditioned.frames, frames);
   EXPECT_GE(unconditioned.valid, tags.valid);
   const TrajectoryRow& colmap = report.trajectories[2];
   EXPECT_TRUE(colmap.skipped);
