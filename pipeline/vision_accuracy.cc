@@ -125,6 +125,45 @@ CameraTrajectoryFile SynthTrajectory(const SynthCapture& synth) {
   return t;
 }
 
+// SIP per wearer for the association: the declared T-pose and the headings from the video (on
+// `heading_camera`: the AprilTag one, the reference only where AprilTag failed) — no reference
+// in the estimate; or, with options.reference_calibration, the reference's first 2 s (an upper
+// bound). `keep_folder` non-empty: the SIP results are written there.
+std::vector<WearerJoints> SipWearers(const VisionAccuracyOptions& options, const Capture& capture,
+                                     const SynthCapture& synth, const CameraTrajectoryFile& heading_camera,
+                                     const std::string& keep_folder, bool quiet) {
+  const std::vector<PersonHeadingEstimate> headings =
+      options.reference_calibration
+          ? std::vector<PersonHeadingEstimate>()
+          : EstimateVideoHeadings(capture, PersonsWithVideoHeading(capture), heading_camera,
+                                  ReadCaptureDetections(capture), AssociateStageOptions(),
+                                  HeadingStageOptions(), true);
+  VIPCAP_CHECK(options.reference_calibration || headings.size() == capture.persons.size(),
+               "vision-accuracy: headings for ", headings.size(), " of ", capture.persons.size(),
+               " wearers");
+  std::vector<WearerJoints> wearers;
+  for (size_t i = 0; i < capture.persons.size(); ++i) {
+    const CapturePerson& p = capture.persons[i];
+    Progress::Message("vision-accuracy", "SIP for " + p.id, quiet);
+    InertialStageOptions sip;
+    if (options.reference_calibration) {
+      sip.calibration_source = CalibrationSource::kCaptureReference;
+    } else {
+      sip.calibration_source = CalibrationSource::kDeclared;
+      ApplyHeadingEstimate(capture, static_cast<int>(i), headings[i], &sip.calibration);
+    }
+    sip.sip.iterations = options.sip_iterations;
+    sip.sip.sop_iterations = options.sip_iterations;
+    const InertialStageOutput stage = RunInertialStage(capture, p.id, sip, true);
+    if (!keep_folder.empty()) {
+      WriteResult((fs::path(keep_folder) / StrCat("sip_", p.id, ".npz")).string(), stage.result);
+    }
+    wearers.push_back(WearerJointsFromResult(stage.result, p.id, synth.num_video_frames(),
+                                             "SIP result of " + p.id));
+  }
+  return wearers;
+}
+
 }  // namespace
 
 TrajectoryErrorMetrics TrajectoryError(const std::vector<Eigen::Matrix4d>& estimate,
@@ -331,36 +370,9 @@ VisionAccuracyReport RunVisionAccuracy(const VisionAccuracyOptions& options, boo
 
     if (options.association) {
       // (c) SIP per wearer, then the association with two cameras.
-      // The declared T-pose and the headings from the video (the AprilTag camera; the reference
-      // camera only where AprilTag failed): no reference in the estimate.
-      const CameraTrajectoryFile heading_camera = camera_ok ? camera.trajectory : SynthTrajectory(synth);
-      const std::vector<PersonHeadingEstimate> headings =
-          options.reference_calibration
-              ? std::vector<PersonHeadingEstimate>()
-              : EstimateVideoHeadings(capture, PersonsWithVideoHeading(capture), heading_camera,
-                                      ReadCaptureDetections(capture), AssociateStageOptions(),
-                                      HeadingStageOptions(), true);
-      VIPCAP_CHECK(options.reference_calibration || headings.size() == capture.persons.size(),
-                   "vision-accuracy: headings for ", headings.size(), " of ", capture.persons.size(),
-                   " wearers");
-      std::vector<WearerJoints> wearers;
-      for (size_t i = 0; i < capture.persons.size(); ++i) {
-        const CapturePerson& p = capture.persons[i];
-        Progress::Message(kStage, "SIP for " + p.id, quiet);
-        InertialStageOptions sip;
-        if (options.reference_calibration) {
-          sip.calibration_source = CalibrationSource::kCaptureReference;
-        } else {
-          sip.calibration_source = CalibrationSource::kDeclared;
-          ApplyHeadingEstimate(capture, static_cast<int>(i), headings[i], &sip.calibration);
-        }
-        sip.sip.iterations = options.sip_iterations;
-        sip.sip.sop_iterations = options.sip_iterations;
-        const InertialStageOutput stage = RunInertialStage(capture, p.id, sip, true);
-        if (keep) WriteResult((work / StrCat("sip_", p.id, ".npz")).string(), stage.result);
-        wearers.push_back(WearerJointsFromResult(stage.result, p.id, synth.num_video_frames(),
-                                                 "SIP result of " + p.id));
-      }
+      const std::vector<WearerJoints> wearers = SipWearers(
+          options, capture, synth, camera_ok ? camera.trajectory : SynthTrajectory(synth),
+          keep ? work.string() : std::string(), quiet);
       const std::vector<std::vector<int>> labels = LabelSynthDetections(synth);
       int labelled = 0, unlabelled = 0;
       for (const auto& frame : labels) {
