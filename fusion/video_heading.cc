@@ -62,6 +62,7 @@ class Problem {
 
   int num_sensors() const { return static_cast<int>(sensors_.size()); }
   const SensorData& data(int s) const { return data_[s]; }
+  const HeadingSensor& sensor(int s) const { return sensors_[s]; }
 
   Eigen::Matrix3d BoneInWorld(int s, int f, double psi, double phi) const {
     const HeadingSensor& h = sensors_[s];
@@ -274,8 +275,14 @@ double HeadingStd(const Problem& problem, const Angles& a, int s, double rms_deg
   };
   const double curvature = (total(h) - 2.0 * total(0.0) + total(-h)) / (h * h);
   if (!(curvature > 0.0)) return std::numeric_limits<double>::infinity();
-  const double scale = o.robust_scale_deg * kDegree;
-  const double noise = std::max(rms_deg * kDegree, 0.5 * kDegree);
+  // A sensor no limb observes is held by the yaw prior alone: its residual is in units of the
+  // prior's σ, and so is its noise (not the 0.5° floor of limb directions, which made a heading
+  // the prior barely constrains look determined to a degree).
+  const bool prior_only = !o.shared && problem.data(s).obs.empty();
+  const double prior_sigma = problem.sensor(s).yaw_prior_deg * kDegree;
+  if (prior_only && !(prior_sigma > 0.0)) return std::numeric_limits<double>::infinity();
+  const double scale = prior_only ? prior_sigma : o.robust_scale_deg * kDegree;
+  const double noise = prior_only ? prior_sigma : std::max(rms_deg * kDegree, 0.5 * kDegree);
   const double variance = 2.0 * noise * noise / (curvature * scale * scale);
   const double per_sample = std::max(1.0, o.correlation_time_s * rate_hz);
   return std::sqrt(variance * per_sample) / kDegree;

@@ -25,7 +25,7 @@ double AngleDiffDeg(double a, double b) { return std::abs(std::remainder(a - b, 
 
 // A 4 s walk-like motion: the root turns slowly about its facing `facing`, hips, knees,
 // shoulders and elbows swing with the gait phase `phase`.
-Eigen::VectorXd MotionPose(double t, double facing, double phase) {
+Eigen::VectorXd MotionPose(double t, double facing, double phase, double head_nod = 0.0) {
   Eigen::VectorXd p = Eigen::VectorXd::Zero(72);
   const double w = 2 * kPi / 1.1, s = std::sin(w * t + phase), c = std::cos(w * t + phase);
   p(1) = facing + 0.6 * std::sin(0.5 * t);  // root yaw
@@ -41,6 +41,7 @@ Eigen::VectorXd MotionPose(double t, double facing, double phase) {
   p(3 * kLeftElbow + 1) = -0.4 - 0.3 * c;
   p(3 * kRightElbow + 1) = 0.4 + 0.3 * c;
   p(3 * kHead + 1) = 0.2 * std::sin(0.9 * t);
+  p(3 * kHead) = head_nod * std::sin(1.3 * t);
   p(3 * kSpine2) = 0.1 * c;
   return p;
 }
@@ -72,7 +73,8 @@ const std::vector<int>& SensorBones() {
 
 // The sensors' Δ from the true motion with headings `psi`, facing `phi` during a T-pose; the
 // frames from the keypoints of a motion with gait phase `seen_phase` (the wearer's own: 0).
-Scene MakeScene(const std::vector<double>& psi, double phi, double seen_phase, double noise_px = 0.0) {
+Scene MakeScene(const std::vector<double>& psi, double phi, double seen_phase, double noise_px = 0.0,
+                double head_nod = 0.0) {
   const BodyModel& model = BuiltinBodyModel();
   const Eigen::VectorXd betas = Eigen::VectorXd::Zero(10);
   Scene scene;
@@ -94,14 +96,14 @@ Scene MakeScene(const std::vector<double>& psi, double phi, double seen_phase, d
   std::normal_distribution<double> gauss(0.0, 1.0);
   for (int f = 0; f < n; ++f) {
     const double t = f / kRate;
-    const std::vector<Eigen::Matrix3d> w = GlobalFromBoneRotations(MotionPose(t, phi, 0.0));
+    const std::vector<Eigen::Matrix3d> w = GlobalFromBoneRotations(MotionPose(t, phi, 0.0, head_nod));
     for (size_t s = 0; s < scene.sensors.size(); ++s) {
       HeadingSensor& h = scene.sensors[s];
       h.delta.push_back(Ry(-psi[s]) * w[h.bone] * h.bone_in_pose.transpose() * Ry(psi[s] - phi));
       h.valid.push_back(true);
     }
     const BodyEvaluation body =
-        EvaluateBody(model, MotionPose(t, phi, seen_phase), betas, Eigen::Vector3d::Zero());
+        EvaluateBody(model, MotionPose(t, phi, seen_phase, head_nod), betas, Eigen::Vector3d::Zero());
     const double azimuth = 0.7 * std::sin(0.4 * t);
     const Eigen::Vector3d centre(3.2 * std::sin(azimuth), 1.4, 3.2 * std::cos(azimuth));
     HeadingFrame frame;
@@ -131,6 +133,11 @@ TEST(VideoHeading, RecoversIndependentHeadingsOnCleanData) {
       // show: the limbs leave them undetermined, and the std says so (the heading stage takes
       // them from the accelerations).
       EXPECT_GT(r.heading_std_deg[s], 5.0) << scene.sensors[s].name;
+      if (r.observations[s] == 0) {
+        // Only the yaw prior (40°) holds the head: its std is on the prior's scale, not the
+        // limbs' 0.5° noise floor (which once called a 100°-wrong head heading determined to 1°).
+        EXPECT_GT(r.heading_std_deg[s], 20.0) << scene.sensors[s].name;
+      }
       continue;
     }
     EXPECT_LT(AngleDiffDeg(r.heading_rad[s], psi[s]), 1.0) << scene.sensors[s].name;
@@ -139,6 +146,18 @@ TEST(VideoHeading, RecoversIndependentHeadingsOnCleanData) {
   }
   EXPECT_LT(r.rms_deg[4], 1.0);  // exact keypoints: the knee's limb fits
   EXPECT_EQ(r.num_frames, static_cast<int>(scene.frames.size()));
+}
+
+// A head that nods gives the yaw prior (its only evidence: no limb below it) some curvature in
+// ψ. Its std must still be on the prior's scale: the limbs' 0.5° noise floor once made such a
+// heading, 100° wrong on a dance, look determined to 1–3°.
+TEST(VideoHeading, APriorOnlyHeadingKeepsThePriorsUncertainty) {
+  const std::vector<double> psi = {0.3, -2.4, 1.9, -0.8, 2.9, -1.6};
+  const Scene scene = MakeScene(psi, 0.7, 0.0, 0.0, /*head_nod=*/0.5);
+  const VideoHeadingResult r =
+      FitVideoHeadings(scene.sensors, 0, scene.k, scene.frames, kRate, VideoHeadingOptions());
+  ASSERT_EQ(r.observations[1], 0);  // the head
+  EXPECT_GT(r.heading_std_deg[1], 10.0);
 }
 
 TEST(VideoHeading, SharedHeadingAndNoise) {
