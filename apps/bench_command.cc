@@ -88,6 +88,7 @@ int RunFusionBench(const FusionArgs& args) {
   if (!args.table.empty()) CheckNotAnInput(args.table, motions);
   DemoOptions o = args.options;
   o.motion = motions.at(0);  // checked per motion by RunDemo
+  o.reference_row = true;    // the reference-calibrated upper bound next to the estimate
   std::string problem;
   if (!o.Check(&problem)) throw InputError("vipcap bench fusion-accuracy", problem);
   const FusionAccuracyResult result = RunFusionAccuracy(motions, o);

@@ -85,21 +85,21 @@ bool DemoOptions::Check(std::string* problem) const {
 std::string DemoReport::FormatTable() const {
   std::string s;
   char line[256];
-  std::snprintf(line, sizeof(line), "%-8s %10s %10s %10s %12s %12s %12s %10s\n", "", "MPJPE",
+  std::snprintf(line, sizeof(line), "%-14s %10s %10s %10s %12s %12s %12s %10s\n", "", "MPJPE",
                 "PA-MPJPE", "MPJAE", "angular err", "jitter", "camera ATE", "cam rot");
   s += line;
-  std::snprintf(line, sizeof(line), "%-8s %10s %10s %10s %12s %12s %12s %10s\n", "", "(mm)", "(mm)",
+  std::snprintf(line, sizeof(line), "%-14s %10s %10s %10s %12s %12s %12s %10s\n", "", "(mm)", "(mm)",
                 "(deg)", "(deg)", "(m/s^3)", "(cm)", "(deg)");
   s += line;
   for (const DemoRow& r : rows) {
-    std::snprintf(line, sizeof(line), "%-8s %10.1f %10.1f %10.1f %12.1f %12.0f %12.2f %10.2f\n",
+    std::snprintf(line, sizeof(line), "%-14s %10.1f %10.1f %10.1f %12.1f %12.0f %12.2f %10.2f\n",
                   r.name.c_str(), r.metrics.mpjpe_mm, r.metrics.pa_mpjpe_mm, r.metrics.mpjae_deg,
                   r.metrics.angular_error_deg, r.metrics.jitter_m_s3, 100.0 * r.camera.ate_rmse_m,
                   r.camera.rotation_error_rmse_deg);
     s += line;
   }
   if (!rows.empty()) {
-    std::snprintf(line, sizeof(line), "%-8s %10s %10s %10s %12s %12.0f\n", "ref", "", "", "", "",
+    std::snprintf(line, sizeof(line), "%-14s %10s %10s %10s %12s %12.0f\n", "ref", "", "", "", "",
                   rows[0].metrics.reference_jitter_m_s3);
     s += line;
   }
@@ -195,6 +195,15 @@ DemoReport RunDemo(const DemoOptions& options) {
   report.rows.push_back(EvaluateRow("SIP", CombineWithCamera(sip, camera), reference, reference_path));
   report.rows.push_back(EvaluateRow("video", video, reference, reference_path));
   report.rows.push_back(EvaluateRow("fusion", ReadResult(run_report.result_path), reference, reference_path));
+  if (options.reference_row) {
+    Progress::Message("demo", "the upper bound: the fusion calibrated from the reference motion", options.quiet);
+    RunConfig upper = config;
+    upper.calibration = "reference";
+    RunOptions upper_run = run;
+    upper_run.out = (out / "work_reference").string();
+    const RunReport r = RunPipeline(report.capture_folder, upper, upper_run);
+    report.rows.push_back(EvaluateRow("fusion-refcal", ReadResult(r.result_path), reference, reference_path));
+  }
   report.total_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 

@@ -23,11 +23,14 @@ struct DemoOptions {
   std::string config;                // run configuration JSON (vipcap run --config), "" = defaults;
                                      // camera source, camera link and priors are the demo's own
   bool quiet = false;
+  // Also the fusion calibrated from the reference motion (work_reference/): an upper bound, not
+  // an estimate, in its own row ("fusion-refcal").
+  bool reference_row = false;
   bool Check(std::string* problem = nullptr) const;
 };
 
 struct DemoRow {
-  std::string name;  // "SOP", "SIP", "video", "fusion"
+  std::string name;  // "SOP", "SIP", "video", "fusion" (and "fusion-refcal": an upper bound)
   PoseMetrics metrics;
   CameraTrajectoryMetrics camera;  // the camera the row's result carries
 };
