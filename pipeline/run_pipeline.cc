@@ -629,14 +629,49 @@ std::string RunSipResultPath(const std::string& work_folder, const std::string& 
   return (fs::path(work_folder) / "sip" / ((name.empty() ? "person" : name) + ".npz")).string();
 }
 
-RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config_in,
-                      const RunOptions& options) {
-  const auto start = std::chrono::steady_clock::now();
-  std::string problem;
-  if (!config_in.Check(&problem)) throw Error(StrCat("run configuration: ", problem));
-  RunConfig config = config_in;
-  Capture capture = ReadCapture(capture_folder);
-  ApplyConfigCalibration(config, &capture);
+namespace {
+
+// The work folder's bookkeeping: stages.json (fingerprints), the report, progress.
+struct RunContext {
+  RunContext(const RunOptions& o, const nlohmann::json& config) : options(o), out(o.out), config_json(config) {
+    stages_path = (out / "stages.json").string();
+    stages = options.force ? nlohmann::json::object() : ReadJsonOrEmpty(stages_path);
+  }
+  // A stage finished: its fingerprint into stages.json (merged, atomically), the report, progress.
+  void StageDone(const std::string& name, const std::string& fp, bool reused,
+                 std::chrono::steady_clock::time_point t, const std::string& brief) {
+    new_stages[name] = fp;
+    nlohmann::json merged = stages;
+    for (auto it = new_stages.begin(); it != new_stages.end(); ++it) merged[it.key()] = it.value();
+    WriteTextAtomically(stages_path, merged.dump(2) + "\n");
+    RunStageReport r{name, reused, Seconds(t), brief};
+    Progress::Message(kStage, StrCat(name, reused ? ": unchanged, reused (" : ": done (", r.seconds,
+                                     " s) ", brief),
+                      options.quiet);
+    report.stages.push_back(r);
+    report_json["stages"][name] = {{"reused", reused}, {"seconds", r.seconds}, {"brief", brief}};
+  }
+  // The last run's outputs of this stage are valid for fingerprint `fp`.
+  bool Reusable(const std::string& name, const std::string& fp, const std::vector<std::string>& outputs) const {
+    if (!stages.contains(name) || stages[name] != fp) return false;
+    std::error_code ec;
+    for (const std::string& o : outputs) {
+      if (!fs::exists(o, ec)) return false;
+    }
+    return true;
+  }
+
+  const RunOptions& options;
+  fs::path out;
+  const nlohmann::json& config_json;
+  std::string stages_path;
+  nlohmann::json stages, new_stages = nlohmann::json::object();
+  RunReport report;
+  nlohmann::json report_json = nlohmann::json::object();
+};
+
+// The capture can run and the work folder is usable (created; never the capture folder).
+void CheckRunInputs(const Capture& capture, const RunOptions& options) {
   if (!capture.video) throw InputError(capture.ManifestPath(), "has no video: `vipcap run` needs one (use `vipcap sip` for IMU-only captures)");
   if (!capture.detections) throw InputError(capture.ManifestPath(), "has no detections: `vipcap run` needs 2D detections");
   if (options.out.empty()) throw InputError("--out", "a work folder is required");
@@ -649,51 +684,23 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
     throw InputError(options.out, "is the capture folder: give a separate work folder (--out), "
                      "vipcap never writes into the capture");
   }
-  const fs::path out(options.out);
-  const std::string stages_path = (out / "stages.json").string();
-  nlohmann::json stages = options.force ? nlohmann::json::object() : ReadJsonOrEmpty(stages_path);
-  nlohmann::json new_stages = nlohmann::json::object();
-  const nlohmann::json config_json = RunConfigToJson(config);
-  WriteTextAtomically((out / "config.json").string(), config_json.dump(2) + "\n");
-  std::vector<std::string> inputs = {capture.ManifestPath()};
-  RunReport report;
-  nlohmann::json report_json = nlohmann::json::object();
-  auto stage_done = [&](const std::string& name, const std::string& fp, bool reused,
-                        std::chrono::steady_clock::time_point t, const std::string& brief) {
-    new_stages[name] = fp;
-    WriteTextAtomically(stages_path, [&] {
-      nlohmann::json merged = stages;
-      for (auto it = new_stages.begin(); it != new_stages.end(); ++it) merged[it.key()] = it.value();
-      return merged.dump(2) + "\n";
-    }());
-    RunStageReport r{name, reused, Seconds(t), brief};
-    Progress::Message(kStage, StrCat(name, reused ? ": unchanged, reused (" : ": done (", r.seconds,
-                                     " s) ", brief),
-                      options.quiet);
-    report.stages.push_back(r);
-    report_json["stages"][name] = {{"reused", reused}, {"seconds", r.seconds}, {"brief", brief}};
-  };
-  auto reusable = [&](const std::string& name, const std::string& fp,
-                      const std::vector<std::string>& outputs) {
-    if (!stages.contains(name) || stages[name] != fp) return false;
-    for (const std::string& o : outputs) {
-      if (!fs::exists(o, ec)) return false;
-    }
-    return true;
-  };
+}
 
-  // ---- Camera.
-  const std::string camera_dir = (out / "camera").string();
-  const std::string trajectory_path = (out / "camera" / "camera_trajectory.json").string();
+// ---- Camera: the trajectory (reused when nothing it depends on changed); its fingerprint.
+std::string CameraStage(RunContext& c, const Capture& capture, const RunConfig& config,
+                        CameraTrajectoryFile* trajectory_out) {
+  std::string problem;
+  const std::string camera_dir = (c.out / "camera").string();
+  const std::string trajectory_path = (c.out / "camera" / "camera_trajectory.json").string();
   std::string camera_fp;
-  CameraTrajectoryFile trajectory;
+  CameraTrajectoryFile& trajectory = *trajectory_out;
   {
     const auto t = std::chrono::steady_clock::now();
     Fingerprint fp;
     fp.Add("camera");
     fp.Add("camera v2: gravity_aligned");  // trajectories before it lack the key
-    fp.Add(config_json["camera"].dump());
-    fp.Add(config_json["camera_stage"].dump());
+    fp.Add(c.config_json["camera"].dump());
+    fp.Add(c.config_json["camera_stage"].dump());
     AddCaptureBasics(capture, &fp);
     if (config.camera == RunCameraSource::kGiven) fp.AddFile(capture.Resolve(config.trajectory));
     if (config.camera == RunCameraSource::kReference) fp.AddFile(capture.Resolve(capture.reference));
@@ -703,7 +710,7 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
     }
     camera_fp = fp.Hex();
     std::string brief;
-    const bool reuse = reusable("camera", camera_fp, {trajectory_path});
+    const bool reuse = c.Reusable("camera", camera_fp, {trajectory_path});
     if (reuse) {
       trajectory = ReadCameraTrajectory(trajectory_path);
       brief = StrCat(trajectory.method, ", ", trajectory.num_valid(), "/", trajectory.num_frames(), " valid");
@@ -716,16 +723,16 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
         case RunCameraSource::kColmap: {
           CameraStageOptions o = config.camera_stage;
           o.method = config.camera == RunCameraSource::kColmap ? CameraMethod::kColmap : CameraMethod::kAprilTag;
-          o.work_folder = (out / "camera" / "colmap").string();
+          o.work_folder = (c.out / "camera" / "colmap").string();
           if (o.method == CameraMethod::kColmap && fs::exists(o.work_folder)) {
             fs::remove_all(o.work_folder);  // ours: a stale run of this work folder
           }
-          o.colmap.quiet = options.quiet;
+          o.colmap.quiet = c.options.quiet;
           if (!o.Check(&problem)) throw Error(StrCat("camera stage options: ", problem));
-          const CameraStageOutput c = RunCameraStage(capture, o, options.quiet);
-          trajectory = c.trajectory;
-          brief = c.summary.BriefReport();
-          report_json["camera"] = {{"brief", brief}, {"colmap", c.summary.colmap_report}};
+          const CameraStageOutput stage = RunCameraStage(capture, o, c.options.quiet);
+          trajectory = stage.trajectory;
+          brief = stage.summary.BriefReport();
+          c.report_json["camera"] = {{"brief", brief}, {"colmap", stage.summary.colmap_report}};
           break;
         }
       }
@@ -736,21 +743,18 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
       WriteCameraTrajectory(trajectory_path, trajectory);
       if (brief.empty()) brief = StrCat(trajectory.method, ", ", trajectory.num_valid(), "/", trajectory.num_frames(), " valid");
     }
-    stage_done("camera", camera_fp, reuse, t, brief);
+    c.StageDone("camera", camera_fp, reuse, t, brief);
   }
 
-  // A gravity-aligned trajectory (a level board, the reference) is F^G itself when every wearer's
-  // headings come from the video: they are estimated against its heading.
-  if (config.fusion.link == CameraLinkChoice::kAuto && trajectory.gravity_aligned &&
-      config.calibration != "reference" && !capture.persons.empty() &&
-      PersonsWithVideoHeading(capture).size() == capture.persons.size()) {
-    config.fusion.link = CameraLinkChoice::kWorld;
-  }
+  return camera_fp;
+}
 
-  // ---- Time offset (capture.json: "video_time_offset_s": "estimate").
+// ---- Time offset (capture.json: "video_time_offset_s": "estimate").
+void TimeOffsetStage(RunContext& c, const RunConfig& config, Capture* capture_io) {
+  Capture& capture = *capture_io;
   if (capture.estimate_video_time_offset) {
     const auto t = std::chrono::steady_clock::now();
-    const TimeOffsetResult offset = EstimateCaptureTimeOffset(capture, config.time_offset, options.quiet);
+    const TimeOffsetResult offset = EstimateCaptureTimeOffset(capture, config.time_offset, c.options.quiet);
     if (!offset.combined.ok) {
       throw InputError(capture.ManifestPath(), "video_time_offset_s: \"estimate\" failed (",
                        offset.combined.reason, "); give the offset in seconds, or narrow the "
@@ -758,46 +762,30 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
     }
     capture.video_time_offset_s = offset.combined.offset_s;
     capture.estimate_video_time_offset = false;
-    report_json["time_offset"] = {{"offset_s", offset.combined.offset_s},
+    c.report_json["time_offset"] = {{"offset_s", offset.combined.offset_s},
                                   {"peak_correlation", offset.combined.peak_correlation},
                                   {"second_peak_ratio", offset.combined.second_peak_ratio},
                                   {"brief", offset.combined.BriefReport()}};
-    stage_done("time-offset", "", false, t, offset.combined.BriefReport());
+    c.StageDone("time-offset", "", false, t, offset.combined.BriefReport());
   }
 
-  // The detections, read once for the heading stage and the association.
-  const std::vector<FrameDetections> frames = ReadCaptureDetections(capture);
+}
 
-  // ---- Headings from the video (capture.json calibration heading "video" / "shared").
+// ---- SIP per person (each reused when unchanged); *sip_fp_all: their fingerprints.
+std::vector<InertialStageOutput> SipStage(RunContext& c, const Capture& capture, const RunConfig& config,
+                                          const std::vector<InertialStageOptions>& inertial_of,
+                                          const std::string& heading_fp, std::string* sip_fp_all) {
   const bool use_reference = config.calibration == "reference";
-  std::vector<InertialStageOptions> inertial_of;
-  std::string heading_fp;
-  {
-    const auto t = std::chrono::steady_clock::now();
-    HeadingStageRun h = RunHeadingStage(capture, config, config_json, trajectory, frames, camera_fp,
-                                        (out / "heading.json").string(), stages, options.quiet);
-    inertial_of = std::move(h.inertial);
-    heading_fp = h.fingerprint;
-    if (!h.estimates.empty()) {
-      report_json["heading"] = nlohmann::json::parse(FormatHeadingJson(h.estimates));
-      stage_done("heading", heading_fp, h.reused, t, h.brief);
-    }
-  }
-  report_json["calibration"] = use_reference
-      ? "reference (ground truth's motion: an upper bound, not an estimate)" : "declared";
-
-  // ---- SIP per person.
-  fs::create_directories(out / "sip");
+  fs::create_directories(c.out / "sip");
   std::vector<InertialStageOutput> sip(capture.persons.size());
-  std::string sip_fp_all;
   for (size_t p = 0; p < capture.persons.size(); ++p) {
     const auto t = std::chrono::steady_clock::now();
     const std::string name = "sip:" + capture.persons[p].id;
-    const std::string path = RunSipResultPath(options.out, capture.persons[p].id);
+    const std::string path = RunSipResultPath(c.options.out, capture.persons[p].id);
     Fingerprint fp;
     fp.Add(name);
-    fp.Add(config_json["inertial"].dump());
-    fp.Add(config_json["calibration"].dump());
+    fp.Add(c.config_json["inertial"].dump());
+    fp.Add(c.config_json["calibration"].dump());
     fp.Add(heading_fp);
     if (config.inertial.prior != "default") fp.AddFile(config.inertial.prior);  // its content
     AddCaptureBasics(capture, &fp);
@@ -808,35 +796,43 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
     AddCalibrationFiles(capture, static_cast<int>(p), &fp);
     if (use_reference) fp.AddFile(capture.Resolve(capture.reference));
     const std::string sip_fp = fp.Hex();
-    sip_fp_all += sip_fp;
-    const bool reuse = reusable(name, sip_fp, {path});
+    *sip_fp_all += sip_fp;
+    const bool reuse = c.Reusable(name, sip_fp, {path});
     if (reuse) {
       const Result r = ReadResult(path);
       BodySequence state = StateFromResult(r);
       sip[p] = RunInertialStage(capture, capture.persons[p].id, inertial_of[p], true, &state);
     } else {
-      sip[p] = RunInertialStage(capture, capture.persons[p].id, inertial_of[p], options.quiet);
+      sip[p] = RunInertialStage(capture, capture.persons[p].id, inertial_of[p], c.options.quiet);
       WriteResult(path, sip[p].result);
     }
-    report_json["sip"][capture.persons[p].id] = nlohmann::json::parse(FormatStageSummaryJson(sip[p], inertial_of[p].sip));
-    stage_done(name, sip_fp, reuse, t, sip[p].summary.BriefReport());
+    c.report_json["sip"][capture.persons[p].id] = nlohmann::json::parse(FormatStageSummaryJson(sip[p], inertial_of[p].sip));
+    c.StageDone(name, sip_fp, reuse, t, sip[p].summary.BriefReport());
   }
 
-  // ---- Association.
-  const std::string association_path = (out / kAssociationFileName).string();
+  return sip;
+}
+
+// ---- Association; *association_fp: its fingerprint.
+AssociationFile AssociationStage(RunContext& c, const Capture& capture, const RunConfig& config,
+                                 const CameraTrajectoryFile& trajectory,
+                                 const std::vector<FrameDetections>& frames,
+                                 const std::vector<InertialStageOutput>& sip, const std::string& camera_fp,
+                                 const std::string& sip_fp_all, std::string* association_fp_out) {
+  const std::string association_path = (c.out / kAssociationFileName).string();
   AssociationFile association;
-  std::string association_fp;
+  std::string& association_fp = *association_fp_out;
   {
     const auto t = std::chrono::steady_clock::now();
     Fingerprint fp;
     fp.Add("associate");
-    fp.Add(config_json["associate"].dump());
-    fp.Add(config_json["fusion"]["link"].dump());  // decides the rotation search below
+    fp.Add(c.config_json["associate"].dump());
+    fp.Add(c.config_json["fusion"]["link"].dump());  // decides the rotation search below
     fp.Add(camera_fp);
     fp.Add(sip_fp_all);
     fp.AddFile(capture.Resolve(capture.detections->folder));
     association_fp = fp.Hex();
-    const bool reuse = reusable("associate", association_fp, {association_path});
+    const bool reuse = c.Reusable("associate", association_fp, {association_path});
     std::string brief;
     if (reuse) {
       association = ReadAssociation(association_path);
@@ -856,14 +852,14 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
         // gets it from a rotation search first (docs/association.md, "Trajectories not in
         // F^G"); the identity is kept unless the search clearly fits better.
         Progress::Message(kStage, "rotation search: the trajectory is not known to be in F^G",
-                          options.quiet);
+                          c.options.quiet);
         const RotationSearchResult search = SearchWorldFromTrajectory(
             frames, capture.detections->format, wearers, cam, {}, config.associate.association);
         const bool use = search.cost < 0.8 * search.identity_cost;
         if (use) cam = RotatedAssociationCamera(cam, search.world_from_traj);
         rotation_note = StrCat("; ", search.BriefReport(), use ? ": used" : ": identity kept");
         Progress::Message(kStage, search.BriefReport() + (use ? ": used" : ": identity kept"),
-                          options.quiet);
+                          c.options.quiet);
         if (!trajectory.metric) {
           // Offsets need metric camera centres: without a scale the position terms would
           // compare the camera's motion, not the wearer's.
@@ -874,25 +870,32 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
         }
       }
       const AssociateStageOutput a = AssociateDetections(frames, capture.detections->format, wearers, cam,
-                                                         associate_options, options.quiet);
+                                                         associate_options, c.options.quiet);
       association = a.association;
       WriteAssociation(association_path, association, &a.summary);
       brief = a.summary.BriefReport() + rotation_note;
     }
-    stage_done("associate", association_fp, reuse, t, brief);
+    c.StageDone("associate", association_fp, reuse, t, brief);
   }
 
-  // ---- Fusion.
+  return association;
+}
+
+// ---- Fusion: result.npz and report.json's "fusion".
+void FusionStage(RunContext& c, const Capture& capture, const RunConfig& config,
+                 const CameraTrajectoryFile& trajectory, const std::vector<FrameDetections>& frames,
+                 const std::vector<InertialStageOutput>& sip, const AssociationFile& association,
+                 const std::string& association_fp) {
   {
     const auto t = std::chrono::steady_clock::now();
     Fingerprint fp;
     fp.Add("fusion");
-    fp.Add(config_json["fusion"].dump());
+    fp.Add(c.config_json["fusion"].dump());
     fp.Add(association_fp);
     const std::string fusion_fp = fp.Hex();
-    report.result_path = (out / "result.npz").string();
-    report.report_path = (out / "report.json").string();
-    const bool reuse = reusable("fusion", fusion_fp, {report.result_path});
+    c.report.result_path = (c.out / "result.npz").string();
+    c.report.report_path = (c.out / "report.json").string();
+    const bool reuse = c.Reusable("fusion", fusion_fp, {c.report.result_path});
     std::string brief;
     if (reuse) {
       brief = "result.npz unchanged";
@@ -903,8 +906,8 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
       FusionStageOptions fusion_options = config.fusion;
       fusion_options.prior = config.inertial.prior;
       const FusionStageOutput f = RunFusionStage(capture, ptrs, trajectory, association, frames,
-                                                 fusion_options, options.quiet);
-      WriteResult(report.result_path, f.result);
+                                                 fusion_options, c.options.quiet);
+      WriteResult(c.report.result_path, f.result);
       brief = f.fusion.summary.BriefReport();
       if (f.shape_fitted) brief += "; " + f.shape.BriefReport();
       const FusionSummary& s = f.fusion.summary;
@@ -919,7 +922,7 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
                            {"heading_drift_max_deg", p.heading_drift_max_deg},
                            {"heading_sensors", p.heading_sensors}});
       }
-      report_json["fusion"] = {{"brief", brief}, {"alignment", s.alignment.BriefReport()},
+      c.report_json["fusion"] = {{"brief", brief}, {"alignment", s.alignment.BriefReport()},
                                {"link", CameraLinkName(f.link)},
                                {"iterations", s.iterations}, {"initial_cost", s.initial_cost},
                                {"final_cost", s.final_cost}, {"setup_s", s.setup_s},
@@ -949,16 +952,16 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
           }
           shape.push_back(entry);
         }
-        report_json["fusion"]["shape"] = shape;
+        c.report_json["fusion"]["shape"] = shape;
         if (f.solved_twice) {
-          report_json["fusion"]["first_solve"] = {{"brief", f.first_solve.BriefReport()},
+          c.report_json["fusion"]["first_solve"] = {{"brief", f.first_solve.BriefReport()},
                                                   {"solve_s", f.first_solve.solve_s},
                                                   {"final_cost", f.first_solve.final_cost}};
         }
       }
       if (config.fusion.fusion.estimate_uncertainty) {
         const JointUncertaintySummary& u = s.uncertainty;
-        report_json["fusion"]["uncertainty"] =
+        c.report_json["fusion"]["uncertainty"] =
             s.uncertainty_error.empty()
                 ? nlohmann::json{{"brief", u.BriefReport()}, {"algorithm", u.algorithm},
                                  {"variance_factor", u.variance_factor},
@@ -966,12 +969,15 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
                 : nlohmann::json{{"error", s.uncertainty_error}};
       }
     }
-    stage_done("fusion", fusion_fp, reuse, t, brief);
+    c.StageDone("fusion", fusion_fp, reuse, t, brief);
   }
-  // ---- Overlay (always rewritten when asked: it is cheap and not an input of anything).
-  if (options.overlay) {
+}
+
+// ---- Overlay (always rewritten when asked: it is cheap and not an input of anything).
+void OverlayStage(RunContext& c, const Capture& capture, const CameraTrajectoryFile& trajectory) {
+  if (c.options.overlay) {
     const auto t = std::chrono::steady_clock::now();
-    const fs::path dir = out / "overlay";
+    const fs::path dir = c.out / "overlay";
     fs::create_directories(dir);
     std::vector<std::string> frame_paths;
     if (!capture.video->file.empty()) {
@@ -981,7 +987,7 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
     } else {
       for (int f = 0; f < capture.video->num_frames; ++f) frame_paths.push_back(capture.VideoFramePath(f));
     }
-    const Result fused = ReadResult(report.result_path);
+    const Result fused = ReadResult(c.report.result_path);
     std::vector<std::shared_ptr<const BodyModel>> owned;
     std::vector<const BodyModel*> models;
     for (const CapturePerson& person : capture.persons) {
@@ -993,12 +999,62 @@ RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config
     overlay.distortion.assign(trajectory.distortion.data(),
                               trajectory.distortion.data() + trajectory.distortion.size());
     overlay.fps = capture.video_rate_hz;
-    WriteOverlayVideo(frame_paths, fused, models, (dir / "overlay.avi").string(), overlay, options.quiet);
-    WriteResidualPlot(fused, (dir / "residuals.png").string(), options.quiet);
+    WriteOverlayVideo(frame_paths, fused, models, (dir / "overlay.avi").string(), overlay, c.options.quiet);
+    WriteResidualPlot(fused, (dir / "residuals.png").string(), c.options.quiet);
     RunStageReport r{"overlay", false, Seconds(t), (dir / "overlay.avi").string()};
-    report.stages.push_back(r);
-    report_json["stages"]["overlay"] = {{"reused", false}, {"seconds", r.seconds}, {"brief", r.brief}};
+    c.report.stages.push_back(r);
+    c.report_json["stages"]["overlay"] = {{"reused", false}, {"seconds", r.seconds}, {"brief", r.brief}};
   }
+}
+
+}  // namespace
+
+RunReport RunPipeline(const std::string& capture_folder, const RunConfig& config_in,
+                      const RunOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  std::string problem;
+  if (!config_in.Check(&problem)) throw Error(StrCat("run configuration: ", problem));
+  RunConfig config = config_in;
+  Capture capture = ReadCapture(capture_folder);
+  ApplyConfigCalibration(config, &capture);
+  CheckRunInputs(capture, options);
+  const nlohmann::json config_json = RunConfigToJson(config);
+  WriteTextAtomically((fs::path(options.out) / "config.json").string(), config_json.dump(2) + "\n");
+  RunContext c(options, config_json);
+
+  CameraTrajectoryFile trajectory;
+  const std::string camera_fp = CameraStage(c, capture, config, &trajectory);
+  // A gravity-aligned trajectory (a level board, the reference) is F^G itself when every wearer's
+  // headings come from the video: they are estimated against its heading.
+  if (config.fusion.link == CameraLinkChoice::kAuto && trajectory.gravity_aligned &&
+      config.calibration != "reference" && !capture.persons.empty() &&
+      PersonsWithVideoHeading(capture).size() == capture.persons.size()) {
+    config.fusion.link = CameraLinkChoice::kWorld;
+  }
+  if (capture.estimate_video_time_offset) TimeOffsetStage(c, config, &capture);
+  // The detections, read once for the heading stage and the association.
+  const std::vector<FrameDetections> frames = ReadCaptureDetections(capture);
+
+  // ---- Headings from the video (capture.json calibration heading "video" / "shared").
+  const auto t = std::chrono::steady_clock::now();
+  HeadingStageRun h = RunHeadingStage(capture, config, config_json, trajectory, frames, camera_fp,
+                                      (c.out / "heading.json").string(), c.stages, options.quiet);
+  if (!h.estimates.empty()) {
+    c.report_json["heading"] = nlohmann::json::parse(FormatHeadingJson(h.estimates));
+    c.StageDone("heading", h.fingerprint, h.reused, t, h.brief);
+  }
+  c.report_json["calibration"] = config.calibration == "reference"
+      ? "reference (ground truth's motion: an upper bound, not an estimate)" : "declared";
+
+  std::string sip_fp_all, association_fp;
+  const std::vector<InertialStageOutput> sip = SipStage(c, capture, config, h.inertial, h.fingerprint, &sip_fp_all);
+  const AssociationFile association =
+      AssociationStage(c, capture, config, trajectory, frames, sip, camera_fp, sip_fp_all, &association_fp);
+  FusionStage(c, capture, config, trajectory, frames, sip, association, association_fp);
+  if (options.overlay) OverlayStage(c, capture, trajectory);
+
+  RunReport& report = c.report;
+  nlohmann::json& report_json = c.report_json;
   report.total_s = Seconds(start);
   report_json["total_s"] = report.total_s;
   report_json["vipcap_build"] = VIPCAP_BUILD_ID;
