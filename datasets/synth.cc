@@ -614,19 +614,13 @@ std::vector<bool> MotionFrames(const std::vector<double>& frame_times, double ro
 
 // ---- The capture -----------------------------------------------------------------------------
 
-SynthCapture SynthesizeCapture(const SynthOptions& options) {
-  std::string problem;
-  VIPCAP_CHECK(options.Check(&problem), "invalid synth options: ", problem);
-  const MotionSpec spec = ParseMotionSpec(options.motion);  // fail fast on a bad spec
-  const SourceMotion src = LoadSource(spec);
-  const BodyModel& model = BuiltinBodyModel();
+namespace {
+
+// The capture's length in IMU samples M and the wearers' start offset (s) in a file motion.
+int CaptureSamples(const MotionSpec& spec, const SourceMotion& src, const SynthOptions& options,
+                   double* offset_out) {
   const int P = options.people;
   const double rate = options.imu_rate_hz;
-
-  SynthCapture cap;
-  cap.options = options;
-
-  // Length and per-person start times.
   double length = 0.0, offset = options.person_time_offset_s;
   if (spec.kind == MotionKind::kBuiltin) {
     length = options.seconds > 0.0 ? options.seconds : kSynthDefaultBuiltinSeconds;
@@ -637,13 +631,21 @@ SynthCapture SynthesizeCapture(const SynthOptions& options) {
     // Round the offset to whole IMU samples so every slice stays inside the file.
     offset = std::floor(offset * rate) / rate;
   }
-  int M = static_cast<int>(std::floor(length * rate + 1e-9)) + 1;
+  const int M = static_cast<int>(std::floor(length * rate + 1e-9)) + 1;
   if (M < 3) {
     throw InputError(options.motion, "motion too short: ", length, " s gives ", M,
                      " IMU samples at ", rate, " Hz (need ≥ 3)");
   }
+  *offset_out = offset;
+  return M;
+}
 
-  // Wearers: betas, motions, placement.
+// The wearers: betas, motions (M samples each, started `offset` apart in a file motion).
+void AddWearers(const BodyModel& model, const MotionSpec& spec, const SourceMotion& src,
+                const SynthOptions& options, double offset, int M, SynthCapture* cap_out) {
+  SynthCapture& cap = *cap_out;
+  const int P = options.people;
+  const double rate = options.imu_rate_hz;
   for (int p = 0; p < P; ++p) {
     SynthPerson person;
     person.id = StrCat("person", p);
@@ -659,117 +661,130 @@ SynthCapture SynthesizeCapture(const SynthOptions& options) {
     person.motion = PersonMotion(model, src, options, person.betas, start, M);
     cap.persons.push_back(std::move(person));
   }
-  M += AddCalibrationRoutine(model, options, &cap);
-  // File motions: put each wearer's lowest vertex (over ≤ 40 sampled frames) on the floor y = 0.
-  if (spec.kind != MotionKind::kBuiltin) {
-    for (SynthPerson& person : cap.persons) {
-      double min_y = std::numeric_limits<double>::infinity();
-      const int samples = std::min(M, 40);
-      for (int i = 0; i < samples; ++i) {
-        const int k = samples == 1 ? 0 : static_cast<int>(std::llround(i * (M - 1.0) / (samples - 1)));
-        const RowMatrixX3d v =
-            PosedVertices(model, person.motion.poses.row(k).data(), person.betas,
-                          person.motion.trans.row(k).transpose());
-        min_y = std::min(min_y, v.col(1).minCoeff());
-      }
-      person.motion.trans.col(1).array() -= min_y;
+}
+
+// File motions: each wearer's lowest vertex (over ≤ 40 sampled frames) on the floor y = 0.
+void PutOnTheFloor(const BodyModel& model, int M, SynthCapture* cap) {
+  for (SynthPerson& person : cap->persons) {
+    double min_y = std::numeric_limits<double>::infinity();
+    const int samples = std::min(M, 40);
+    for (int i = 0; i < samples; ++i) {
+      const int k = samples == 1 ? 0 : static_cast<int>(std::llround(i * (M - 1.0) / (samples - 1)));
+      const RowMatrixX3d v =
+          PosedVertices(model, person.motion.poses.row(k).data(), person.betas,
+                        person.motion.trans.row(k).transpose());
+      min_y = std::min(min_y, v.col(1).minCoeff());
+    }
+    person.motion.trans.col(1).array() -= min_y;
+  }
+}
+
+// Side by side, perpendicular to wearer 0's initial facing; then the pelvis paths' bounding box
+// (x, z) centred on the origin.
+void PlaceSideBySide(const BodyModel& model, const SynthOptions& options, int M, SynthCapture* cap_out) {
+  SynthCapture& cap = *cap_out;
+  const int P = options.people;
+  const Eigen::Vector2d forward = Facing(cap.persons[0].motion, 0);
+  const Eigen::Vector2d left(forward.y(), -forward.x());  // up × forward, in (x, z)
+  for (int p = 0; p < P; ++p) {
+    const double s = (p - 0.5 * (P - 1)) * options.person_spacing_m;
+    cap.persons[p].motion.trans.col(0).array() += s * left.x();
+    cap.persons[p].motion.trans.col(2).array() += s * left.y();
+  }
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector2d hi = -lo;
+  for (const SynthPerson& person : cap.persons) {
+    const Eigen::Vector3d j0 = RestJointsOf(model, person.betas).row(0).transpose();
+    for (int k = 0; k < M; ++k) {
+      const Eigen::Vector2d xz(j0.x() + person.motion.trans(k, 0), j0.z() + person.motion.trans(k, 2));
+      lo = lo.cwiseMin(xz);
+      hi = hi.cwiseMax(xz);
     }
   }
-  // Side by side, perpendicular to wearer 0's initial facing; then centre the pelvis paths'
-  // bounding box (x, z) on the origin.
-  {
-    const Eigen::Vector2d forward = Facing(cap.persons[0].motion, 0);
-    const Eigen::Vector2d left(forward.y(), -forward.x());  // up × forward, in (x, z)
-    for (int p = 0; p < P; ++p) {
-      const double s = (p - 0.5 * (P - 1)) * options.person_spacing_m;
-      cap.persons[p].motion.trans.col(0).array() += s * left.x();
-      cap.persons[p].motion.trans.col(2).array() += s * left.y();
-    }
-    Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
-    Eigen::Vector2d hi = -lo;
-    for (const SynthPerson& person : cap.persons) {
-      const Eigen::Vector3d j0 = RestJointsOf(model, person.betas).row(0).transpose();
-      for (int k = 0; k < M; ++k) {
-        const Eigen::Vector2d xz(j0.x() + person.motion.trans(k, 0), j0.z() + person.motion.trans(k, 2));
-        lo = lo.cwiseMin(xz);
-        hi = hi.cwiseMax(xz);
-      }
-    }
-    const Eigen::Vector2d centre = 0.5 * (lo + hi);
-    for (SynthPerson& person : cap.persons) {
-      person.motion.trans.col(0).array() -= centre.x();
-      person.motion.trans.col(2).array() -= centre.y();
-    }
+  const Eigen::Vector2d centre = 0.5 * (lo + hi);
+  for (SynthPerson& person : cap.persons) {
+    person.motion.trans.col(0).array() -= centre.x();
+    person.motion.trans.col(2).array() -= centre.y();
   }
+}
 
-  // IMUs.
-  cap.stats.imu_samples = M;
-  for (int p = 0; p < P; ++p) SynthesizeImu(model, options, p, &cap.persons[p], &cap.stats);
+// Bystander b walks a straight line past the subjects (builtin:walk, own betas and pace).
+SynthBystander MakeBystander(const BodyModel& model, const SynthOptions& options, const CentroidPath& centroid,
+                             const SynthCapture& cap, int b) {
+  const double rate = options.imu_rate_hz;
+  SynthRandom rng(SynthSubSeed(options.seed, kBystander, b));
+  SynthBystander by;
+  by.betas = RandomBetas(&rng, options.betas_std);
+  const double heading = rng.Uniform(0.0, 2.0 * kPi);
+  const double t_cross = rng.Uniform(0.2, 0.8) * cap.duration_s;
+  const double miss = rng.Uniform(0.8, 2.5) * (rng.Bernoulli(0.5) ? 1.0 : -1.0);
+  const double cycle = rng.Uniform(0.9, 1.2);  // gait cycle (s): a different pace each
+  BuiltinMotionOptions bo;
+  bo.rest_joints = RestJointsOf(model, by.betas);
+  bo.sole_y = RestSoleY(model, by.betas);
+  bo.cycle_seconds = cycle;
+  Motion walk = MakeBuiltinMotion("walk", rate, cap.duration_s + 1.0, bo);
+  const Eigen::Vector3d j0 = bo.rest_joints.row(0).transpose();
+  walk = RotateMotionWorld(walk, RotY(heading), j0);
+  const Eigen::Vector3d dir = RotY(heading) * Eigen::Vector3d::UnitZ();
+  const Eigen::Vector2d side(dir.z(), -dir.x());
+  const Eigen::Vector2d target = centroid.At(t_cross) + miss * side;
+  double pose[kSmplNumPoseParams];
+  Eigen::Vector3d tr;
+  SampleMotion(walk, t_cross, pose, &tr);
+  const Eigen::Vector3d pelvis = j0 + tr;
+  walk.trans.col(0).array() += target.x() - pelvis.x();
+  walk.trans.col(2).array() += target.y() - pelvis.z();
+  const int N = cap.num_video_frames();
+  by.video_poses.resize(N, kSmplNumPoseParams);
+  by.video_trans.resize(N, 3);
+  for (int f = 0; f < N; ++f) {
+    SampleMotion(walk, cap.video_times[f], by.video_poses.row(f).data(), &tr);
+    by.video_trans.row(f) = tr.transpose();
+  }
+  return by;
+}
 
-  // Video: frame times, poses at the frames, camera, boards, bystanders, detections.
-  std::vector<std::vector<Pw3dKeypoints>> wearer_poses2d, bystander_poses2d;
-  if (options.video) {
-    const double span = cap.duration_s - options.video_time_offset_s;
-    if (span < 0.0) {
-      throw InputError(options.motion, "capture of ", cap.duration_s,
-                       " s is shorter than the video time offset ", options.video_time_offset_s,
-                       " s");
-    }
-    const int N = static_cast<int>(std::floor(span * options.video_rate_hz + 1e-9)) + 1;
+// Video: frame times, poses at the frames, camera, boards, bystanders, detections.
+void SynthesizeVideo(const BodyModel& model, const SynthOptions& options, SynthCapture* cap_out,
+                     std::vector<std::vector<Pw3dKeypoints>>* wearer_poses2d,
+                     std::vector<std::vector<Pw3dKeypoints>>* bystander_poses2d) {
+  SynthCapture& cap = *cap_out;
+  const double span = cap.duration_s - options.video_time_offset_s;
+  if (span < 0.0) {
+    throw InputError(options.motion, "capture of ", cap.duration_s,
+                     " s is shorter than the video time offset ", options.video_time_offset_s,
+                     " s");
+  }
+  const int N = static_cast<int>(std::floor(span * options.video_rate_hz + 1e-9)) + 1;
+  for (int f = 0; f < N; ++f) {
+    cap.video_times.push_back(options.video_time_offset_s + f / options.video_rate_hz);
+  }
+  for (SynthPerson& person : cap.persons) {
+    person.video_poses.resize(N, kSmplNumPoseParams);
+    person.video_trans.resize(N, 3);
     for (int f = 0; f < N; ++f) {
-      cap.video_times.push_back(options.video_time_offset_s + f / options.video_rate_hz);
+      Eigen::Vector3d t;
+      SampleMotion(person.motion, cap.video_times[f], person.video_poses.row(f).data(), &t);
+      person.video_trans.row(f) = t.transpose();
     }
-    for (SynthPerson& person : cap.persons) {
-      person.video_poses.resize(N, kSmplNumPoseParams);
-      person.video_trans.resize(N, 3);
-      for (int f = 0; f < N; ++f) {
-        Eigen::Vector3d t;
-        SampleMotion(person.motion, cap.video_times[f], person.video_poses.row(f).data(), &t);
-        person.video_trans.row(f) = t.transpose();
-      }
-    }
-    const CentroidPath centroid(model, cap.persons, /*sigma_s=*/0.7);
-    PlanCameraAndBoards(model, centroid, &cap);
-
-    // Bystanders walk straight lines past the subjects (builtin:walk, own betas).
-    for (int b = 0; b < options.bystanders; ++b) {
-      SynthRandom rng(SynthSubSeed(options.seed, kBystander, b));
-      SynthBystander by;
-      by.betas = RandomBetas(&rng, options.betas_std);
-      const double heading = rng.Uniform(0.0, 2.0 * kPi);
-      const double t_cross = rng.Uniform(0.2, 0.8) * cap.duration_s;
-      const double miss = rng.Uniform(0.8, 2.5) * (rng.Bernoulli(0.5) ? 1.0 : -1.0);
-      const double cycle = rng.Uniform(0.9, 1.2);  // gait cycle (s): a different pace each
-      BuiltinMotionOptions bo;
-      bo.rest_joints = RestJointsOf(model, by.betas);
-      bo.sole_y = RestSoleY(model, by.betas);
-      bo.cycle_seconds = cycle;
-      Motion walk = MakeBuiltinMotion("walk", rate, cap.duration_s + 1.0, bo);
-      const Eigen::Vector3d j0 = bo.rest_joints.row(0).transpose();
-      walk = RotateMotionWorld(walk, RotY(heading), j0);
-      const Eigen::Vector3d dir = RotY(heading) * Eigen::Vector3d::UnitZ();
-      const Eigen::Vector2d side(dir.z(), -dir.x());
-      const Eigen::Vector2d target = centroid.At(t_cross) + miss * side;
-      double pose[kSmplNumPoseParams];
-      Eigen::Vector3d tr;
-      SampleMotion(walk, t_cross, pose, &tr);
-      const Eigen::Vector3d pelvis = j0 + tr;
-      walk.trans.col(0).array() += target.x() - pelvis.x();
-      walk.trans.col(2).array() += target.y() - pelvis.z();
-      const int N = cap.num_video_frames();
-      by.video_poses.resize(N, kSmplNumPoseParams);
-      by.video_trans.resize(N, 3);
-      for (int f = 0; f < N; ++f) {
-        SampleMotion(walk, cap.video_times[f], by.video_poses.row(f).data(), &tr);
-        by.video_trans.row(f) = tr.transpose();
-      }
-      cap.bystanders.push_back(std::move(by));
-    }
-    SynthesizeDetections(model, &cap, &wearer_poses2d, &bystander_poses2d);
-    cap.stats.video_frames = N;
   }
+  const CentroidPath centroid(model, cap.persons, /*sigma_s=*/0.7);
+  PlanCameraAndBoards(model, centroid, &cap);
 
-  // Reference (result.npz).
+  for (int b = 0; b < options.bystanders; ++b) {
+    cap.bystanders.push_back(MakeBystander(model, options, centroid, cap, b));
+  }
+  SynthesizeDetections(model, &cap, wearer_poses2d, bystander_poses2d);
+  cap.stats.video_frames = N;
+}
+
+// The reference (result.npz) of the synthesised truth.
+void BuildReference(const BodyModel& model, const SynthOptions& options, int M,
+                    const std::vector<std::vector<Pw3dKeypoints>>& wearer_poses2d, SynthCapture* cap_out) {
+  SynthCapture& cap = *cap_out;
+  const int P = options.people;
+  const double rate = options.imu_rate_hz;
   Result& r = cap.reference;
   r.sequence = SequenceName(options);
   const bool rate60 = std::abs(rate - kPw3dImuRateHz) < 1e-9;
@@ -843,7 +858,13 @@ SynthCapture SynthesizeCapture(const SynthOptions& options) {
     VIPCAP_CHECK(r.Check(&why), "synthesised reference is inconsistent: ", why);
   }
 
-  // Manifest (folder set by the writer).
+}
+
+// capture.json (the folder is set by the writer).
+void BuildManifest(const BodyModel& model, const SynthOptions& options, SynthCapture* cap_out) {
+  SynthCapture& cap = *cap_out;
+  const int P = options.people;
+  const double rate = options.imu_rate_hz;
   Capture& c = cap.manifest;
   c.description = StrCat("vipcap synth: ", options.motion, ", ", P, P == 1 ? " wearer" : " wearers",
                          ", ", cap.bystanders.size(), " bystanders, profile ", options.noise.name,
@@ -889,6 +910,30 @@ SynthCapture SynthesizeCapture(const SynthOptions& options) {
     std::string why;
     VIPCAP_CHECK(c.Check(&why), "synthesised manifest is inconsistent: ", why);
   }
+}
+
+}  // namespace
+
+SynthCapture SynthesizeCapture(const SynthOptions& options) {
+  std::string problem;
+  VIPCAP_CHECK(options.Check(&problem), "invalid synth options: ", problem);
+  const MotionSpec spec = ParseMotionSpec(options.motion);  // fail fast on a bad spec
+  const SourceMotion src = LoadSource(spec);
+  const BodyModel& model = BuiltinBodyModel();
+  SynthCapture cap;
+  cap.options = options;
+  double offset = 0.0;
+  int M = CaptureSamples(spec, src, options, &offset);
+  AddWearers(model, spec, src, options, offset, M, &cap);
+  M += AddCalibrationRoutine(model, options, &cap);
+  if (spec.kind != MotionKind::kBuiltin) PutOnTheFloor(model, M, &cap);
+  PlaceSideBySide(model, options, M, &cap);
+  cap.stats.imu_samples = M;
+  for (int p = 0; p < options.people; ++p) SynthesizeImu(model, options, p, &cap.persons[p], &cap.stats);
+  std::vector<std::vector<Pw3dKeypoints>> wearer_poses2d, bystander_poses2d;
+  if (options.video) SynthesizeVideo(model, options, &cap, &wearer_poses2d, &bystander_poses2d);
+  BuildReference(model, options, M, wearer_poses2d, &cap);
+  BuildManifest(model, options, &cap);
   for (size_t b = 0; b < cap.bystanders.size(); ++b) {
     cap.bystanders[b].poses2d = std::move(bystander_poses2d[b]);
   }
