@@ -269,346 +269,351 @@ Eigen::Matrix4d MetricCamFromWorld(const Eigen::Matrix4d& cam_from_traj,
   return m;
 }
 
-FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionCamera& camera,
-                         const PosePrior& prior, const FusionOptions& options, bool quiet) {
-  std::string problem_text;
-  VIPCAP_CHECK(options.Check(&problem_text), "FusionOptions: ", problem_text);
-  VIPCAP_CHECK(!persons.empty(), "fusion needs at least one person");
-  const int num_video = static_cast<int>(camera.cam_from_traj.size());
-  VIPCAP_CHECK(static_cast<int>(camera.valid.size()) == num_video, "camera valid size");
-  VIPCAP_CHECK(camera.video_rate_hz > 0.0, "video rate");
-  const int P = static_cast<int>(persons.size());
-  for (const FusionPerson& p : persons) {
-    VIPCAP_CHECK(p.setup != nullptr, p.id, ": no setup");
-    VIPCAP_CHECK(p.measurements.Check(p.setup->num_sensors(), &problem_text), p.id, ": ", problem_text);
-    VIPCAP_CHECK(p.initial.num_frames == p.measurements.num_frames, p.id, ": initial frames");
-    VIPCAP_CHECK(static_cast<int>(p.state_frame.size()) == num_video &&
-                     static_cast<int>(p.keypoints.size()) == num_video,
-                 p.id, ": per-video-frame arrays must have ", num_video, " entries");
-    VIPCAP_CHECK(p.surface_keypoints.empty() ||
-                     static_cast<int>(p.surface_keypoints.size()) == num_video,
-                 p.id, ": surface_keypoints must be empty or have ", num_video, " entries");
-    for (const auto& k : p.surface_keypoints) {
-      VIPCAP_CHECK(k.rows() == 0 || k.rows() == static_cast<int>(p.surface_vertices.size()),
-                   p.id, ": surface_keypoints rows must match surface_vertices");
-    }
-    for (int v : p.surface_vertices) {
-      VIPCAP_CHECK(v >= 0 && v < p.setup->model->num_vertices(), p.id, ": surface vertex ", v);
-    }
-  }
-  const auto start = std::chrono::steady_clock::now();
-  FusionOutput out;
-  FusionSummary& summary = out.summary;
+namespace {
 
-  // ---- Stage 1: start from SIP.
-  out.states.reserve(P);
-  if (options.use_imu) {
-    for (const FusionPerson& p : persons) out.states.push_back(p.initial);
-  } else {
-    if (camera.link != CameraLink::kWorld) {
-      throw Error(StrCat("fusion: video-only fitting (use_imu = false) needs the camera trajectory "
-                         "in F^G (link world), not ", CameraLinkName(camera.link),
-                         ": video alone cannot tell gravity; set fusion.link to \"world\" if the "
-                         "trajectory is in the IMU world (vipcap synth's boards, reference cameras)"));
-    }
-    for (const FusionPerson& p : persons) {
-      const VideoStart v = VideoOnlyStart(*p.setup, p.initial.num_frames, p.state_frame, p.keypoints,
-                                          camera.cam_from_traj, camera.valid,
-                                          camera.camera.camera_matrix, camera.camera.distortion,
-                                          camera.video_rate_hz, options.video_start);
-      Progress::Message("fusion", StrCat(p.id, ": video-only start from ", v.frames_used,
-                                         " frames, 2D RMS ", v.rms_px, " px"), quiet);
-      out.states.push_back(v.state);
-    }
-  }
+// The fusion problem as it is built (docs/fusion.md, "Stages"): one object owns the states, the
+// parameter blocks and the Ceres problem; each step adds one family of blocks or terms, in the
+// order SolveFusion lists them (the order of the residual blocks is the solver's).
+class FusionBuilder {
+ public:
+  FusionBuilder(const std::vector<FusionPerson>& persons_in, const FusionCamera& camera_in,
+                const PosePrior& prior_in, const FusionOptions& options_in, bool quiet_in)
+      : persons(persons_in), camera(camera_in), prior(prior_in), options(options_in), quiet(quiet_in),
+        P(static_cast<int>(persons_in.size())),
+        num_video(static_cast<int>(camera_in.cam_from_traj.size())) {}
 
-  // ---- Stage 2: camera link and translation offsets.
-  std::vector<AlignmentObservation> observations;
-  std::vector<std::vector<JointMatrix24>> sip_joints(P);
-  for (int p = 0; p < P; ++p) {
-    const FusionPerson& person = persons[p];
-    FrameKinematics fk;
-    sip_joints[p].assign(num_video, JointMatrix24::Zero());
-    for (int f = 0; f < num_video; ++f) {
-      const int t = person.state_frame[f];
-      if (t < 0 || t >= person.initial.num_frames) continue;
-      ComputeFrameKinematics(*person.setup, out.states[p].pose_at(t), out.states[p].trans_at(t),
-                             false, &fk);
-      for (int j = 0; j < kAlignmentJoints; ++j) sip_joints[p][f].row(j) = fk.joint_position[j].transpose();
-      if (!(person.keypoints[f].col(2).maxCoeff() > 0.0)) continue;
-      AlignmentObservation obs;
-      obs.person = p;
-      obs.video_frame = f;
-      obs.joints_in_world = sip_joints[p][f];
-      obs.keypoints = person.keypoints[f];
-      observations.push_back(obs);
-    }
-  }
-  const bool estimate_rotation = camera.link != CameraLink::kWorld;
-  const bool estimate_scale = camera.link == CameraLink::kSimilarity;
-  if (camera.traj_from_world) {  // warm start: the states are already aligned
-    summary.alignment.ok = true;
-    summary.alignment.traj_from_world = *camera.traj_from_world;
-    summary.alignment.person_observations.assign(P, 0);
-  } else {
-    summary.alignment = AlignCameraToBodies(observations, P, camera.cam_from_traj, camera.valid,
+  // Stage 1: each person's start (SIP's solution, or the video-only start).
+  void StartStates() {
+    out.states.reserve(P);
+    if (options.use_imu) {
+      for (const FusionPerson& p : persons) out.states.push_back(p.initial);
+    } else {
+      if (camera.link != CameraLink::kWorld) {
+        throw Error(StrCat("fusion: video-only fitting (use_imu = false) needs the camera trajectory "
+                           "in F^G (link world), not ", CameraLinkName(camera.link),
+                           ": video alone cannot tell gravity; set fusion.link to \"world\" if the "
+                           "trajectory is in the IMU world (vipcap synth's boards, reference cameras)"));
+      }
+      for (const FusionPerson& p : persons) {
+        const VideoStart v = VideoOnlyStart(*p.setup, p.initial.num_frames, p.state_frame, p.keypoints,
+                                            camera.cam_from_traj, camera.valid,
                                             camera.camera.camera_matrix, camera.camera.distortion,
-                                            estimate_rotation, estimate_scale, camera.video_rate_hz,
-                                            options.alignment);
-  }
-  if (!summary.alignment.ok) {
-    throw Error(StrCat("fusion: cannot link the camera to the IMU wearers: ",
-                       summary.alignment.reason));
-  }
-  Progress::Message("fusion", camera.traj_from_world ? std::string("warm start: no alignment")
-                                                     : summary.alignment.BriefReport(), quiet);
-  // Offsets per video frame → per state frame: linear in state time between the state frames
-  // that video frames map to, held before the first and after the last.
-  for (int p = 0; p < P; ++p) {
-    const FusionPerson& person = persons[p];
-    const auto& off = summary.alignment.person_offset[p];
-    if (summary.alignment.person_observations[p] == 0) continue;
-    const std::vector<StateFrameBlend> blend =
-        BlendVideoToStateFrames(person.state_frame, {}, person.initial.num_frames);
-    for (int t = 0; t < static_cast<int>(blend.size()); ++t) {
-      const StateFrameBlend& b = blend[t];
-      const Eigen::Vector3d o = (1.0 - b.weight) * off[b.first] + b.weight * off[b.second];
-      Eigen::Map<Eigen::Vector3d>(out.states[p].trans_at(t)) += o;
+                                            camera.video_rate_hz, options.video_start);
+        Progress::Message("fusion", StrCat(p.id, ": video-only start from ", v.frames_used,
+                                           " frames, 2D RMS ", v.rms_px, " px"), quiet);
+        out.states.push_back(v.state);
+      }
     }
+
   }
 
-  // ---- Stage 3: the joint problem.
-  std::vector<std::unique_ptr<KinematicsCache>> caches;
-  std::vector<KinematicsCache*> cache_ptrs;
-  for (int p = 0; p < P; ++p) {
-    caches.push_back(std::make_unique<KinematicsCache>(*persons[p].setup, &out.states[p],
-                                                       options.num_threads));
-    cache_ptrs.push_back(caches.back().get());
-  }
-  CompositeCallback callback(cache_ptrs);
-  ceres::Problem::Options problem_options;
-  problem_options.evaluation_callback = &callback;
-  problem_options.loss_function_ownership = ceres::TAKE_OWNERSHIP;
-  problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  AxisAngleRightManifold rotation_manifold;  // one instance for every pose block
-  ceres::Problem problem(problem_options);
-
-  // Heading drift.
-  out.heading.clear();
-  for (int p = 0; p < P; ++p) {
-    out.heading.push_back(HeadingDrift::Zero(options.heading_per_person ? 1 : persons[p].setup->num_sensors(),
-                                             persons[p].measurements.num_frames, 1));
-  }
-  // "observed" and "all" are keywords; anything else lists sensors by name.
-  const bool heading_all = options.heading_sensors == "all";
-  const bool heading_observed = options.heading_sensors == "observed";
-  const std::vector<std::string> heading_sensors =
-      heading_all || heading_observed ? std::vector<std::string>{}
-                                      : SplitNameList(options.heading_sensors);
-  std::vector<std::string> known;  // every wearer's sensor names, once each
-  for (const FusionPerson& person : persons) {
-    for (const BodySensor& sensor : person.setup->sensors) {
-      if (std::find(known.begin(), known.end(), sensor.name) == known.end()) known.push_back(sensor.name);
+  // Stage 2: the camera's link to the IMU world and each person's translation offsets.
+  void LinkCamera() {
+    std::vector<AlignmentObservation> observations;
+    std::vector<std::vector<JointMatrix24>> sip_joints(P);
+    for (int p = 0; p < P; ++p) {
+      const FusionPerson& person = persons[p];
+      FrameKinematics fk;
+      sip_joints[p].assign(num_video, JointMatrix24::Zero());
+      for (int f = 0; f < num_video; ++f) {
+        const int t = person.state_frame[f];
+        if (t < 0 || t >= person.initial.num_frames) continue;
+        ComputeFrameKinematics(*person.setup, out.states[p].pose_at(t), out.states[p].trans_at(t),
+                               false, &fk);
+        for (int j = 0; j < kAlignmentJoints; ++j) sip_joints[p][f].row(j) = fk.joint_position[j].transpose();
+        if (!(person.keypoints[f].col(2).maxCoeff() > 0.0)) continue;
+        AlignmentObservation obs;
+        obs.person = p;
+        obs.video_frame = f;
+        obs.joints_in_world = sip_joints[p][f];
+        obs.keypoints = person.keypoints[f];
+        observations.push_back(obs);
+      }
     }
-  }
-  for (const std::string& name : heading_sensors) {
-    if (std::find(known.begin(), known.end(), name) != known.end()) continue;
-    std::string list;
-    for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
-    throw Error(StrCat("fusion.heading_sensors: '", name, "' is no wearer's sensor (", list,
-                       "; or \"observed\", \"all\")"));
+    const bool estimate_rotation = camera.link != CameraLink::kWorld;
+    const bool estimate_scale = camera.link == CameraLink::kSimilarity;
+    if (camera.traj_from_world) {  // warm start: the states are already aligned
+      summary.alignment.ok = true;
+      summary.alignment.traj_from_world = *camera.traj_from_world;
+      summary.alignment.person_observations.assign(P, 0);
+    } else {
+      summary.alignment = AlignCameraToBodies(observations, P, camera.cam_from_traj, camera.valid,
+                                              camera.camera.camera_matrix, camera.camera.distortion,
+                                              estimate_rotation, estimate_scale, camera.video_rate_hz,
+                                              options.alignment);
+    }
+    if (!summary.alignment.ok) {
+      throw Error(StrCat("fusion: cannot link the camera to the IMU wearers: ",
+                         summary.alignment.reason));
+    }
+    Progress::Message("fusion", camera.traj_from_world ? std::string("warm start: no alignment")
+                                                       : summary.alignment.BriefReport(), quiet);
+    // Offsets per video frame → per state frame: linear in state time between the state frames
+    // that video frames map to, held before the first and after the last.
+    for (int p = 0; p < P; ++p) {
+      const FusionPerson& person = persons[p];
+      const auto& off = summary.alignment.person_offset[p];
+      if (summary.alignment.person_observations[p] == 0) continue;
+      const std::vector<StateFrameBlend> blend =
+          BlendVideoToStateFrames(person.state_frame, {}, person.initial.num_frames);
+      for (int t = 0; t < static_cast<int>(blend.size()); ++t) {
+        const StateFrameBlend& b = blend[t];
+        const Eigen::Vector3d o = (1.0 - b.weight) * off[b.first] + b.weight * off[b.second];
+        Eigen::Map<Eigen::Vector3d>(out.states[p].trans_at(t)) += o;
+      }
+    }
+
   }
 
-  // Camera and similarity blocks.
-  std::vector<std::array<double, 6>> cam_blocks(num_video);
-  for (int f = 0; f < num_video; ++f) SetCameraBlock(camera.cam_from_traj[f], cam_blocks[f].data());
-  std::array<double, 7> sim_block;
-  SetSimBlock(summary.alignment.traj_from_world, sim_block.data());
+  // Stage 3: the kinematics caches and the Ceres problem they serve.
+  void CreateProblem() {
+    for (int p = 0; p < P; ++p) {
+      caches.push_back(std::make_unique<KinematicsCache>(*persons[p].setup, &out.states[p],
+                                                         options.num_threads));
+      cache_ptrs.push_back(caches.back().get());
+    }
+    callback = std::make_unique<CompositeCallback>(cache_ptrs);
+    ceres::Problem::Options problem_options;
+    problem_options.evaluation_callback = callback.get();
+    problem_options.loss_function_ownership = ceres::TAKE_OWNERSHIP;
+    problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    problem = std::make_unique<ceres::Problem>(problem_options);
+  }
+
+  // The heading-drift knots and the sensors heading_sensors names.
+  void PrepareHeadingDrift() {
+    out.heading.clear();
+    for (int p = 0; p < P; ++p) {
+      out.heading.push_back(HeadingDrift::Zero(options.heading_per_person ? 1 : persons[p].setup->num_sensors(),
+                                               persons[p].measurements.num_frames, 1));
+    }
+    // "observed" and "all" are keywords; anything else lists sensors by name.
+    heading_all = options.heading_sensors == "all";
+    heading_observed = options.heading_sensors == "observed";
+    heading_sensors = heading_all || heading_observed ? std::vector<std::string>{}
+                                                      : SplitNameList(options.heading_sensors);
+    std::vector<std::string> known;  // every wearer's sensor names, once each
+    for (const FusionPerson& person : persons) {
+      for (const BodySensor& sensor : person.setup->sensors) {
+        if (std::find(known.begin(), known.end(), sensor.name) == known.end()) known.push_back(sensor.name);
+      }
+    }
+    for (const std::string& name : heading_sensors) {
+      if (std::find(known.begin(), known.end(), name) != known.end()) continue;
+      std::string list;
+      for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
+      throw Error(StrCat("fusion.heading_sensors: '", name, "' is no wearer's sensor (", list,
+                         "; or \"observed\", \"all\")"));
+    }
+
+  }
+
+  // The camera (6 per frame) and similarity (7) blocks.
+  void PrepareCameraBlocks() {
+    cam_blocks.resize(num_video);
+    for (int f = 0; f < num_video; ++f) SetCameraBlock(camera.cam_from_traj[f], cam_blocks[f].data());
+    SetSimBlock(summary.alignment.traj_from_world, sim_block.data());
+
+  }
 
   // Surface keypoints as points fixed in their dominant joint's frame, at each person's shape.
-  std::vector<std::vector<SurfacePoint>> surface_points(P);
-  for (int p = 0; p < P; ++p) {
-    const BodySetup& setup = *persons[p].setup;
-    for (int v : persons[p].surface_vertices) {
-      const int j = DominantJoint(*setup.model, v);
-      const Eigen::Vector3d rest_joint(setup.rest_joints[3 * j], setup.rest_joints[3 * j + 1],
-                                       setup.rest_joints[3 * j + 2]);
-      surface_points[p].push_back({j, ShapedRestVertex(*setup.model, v, setup.betas) - rest_joint});
+  void PrepareSurfacePoints() {
+    surface_points.resize(P);
+    for (int p = 0; p < P; ++p) {
+      const BodySetup& setup = *persons[p].setup;
+      for (int v : persons[p].surface_vertices) {
+        const int j = DominantJoint(*setup.model, v);
+        const Eigen::Vector3d rest_joint(setup.rest_joints[3 * j], setup.rest_joints[3 * j + 1],
+                                         setup.rest_joints[3 * j + 2]);
+        surface_points[p].push_back({j, ShapedRestVertex(*setup.model, v, setup.betas) - rest_joint});
+      }
     }
+
   }
 
-  // Reprojection records.
-  std::vector<ReprojectionRecord> records;
-  for (int p = 0; p < P; ++p) {
-    const FusionPerson& person = persons[p];
-    for (int f = 0; f < num_video; ++f) {
-      const int t = person.state_frame[f];
-      if (!camera.valid[f] || t < 0 || t >= person.initial.num_frames) continue;
-      for (int j = 0; j < kAlignmentJoints; ++j) {
-        const double conf = person.keypoints[f](j, 2);
-        if (!(conf >= options.min_keypoint_confidence) || conf <= 0.0) continue;
-        const Eigen::Vector2d px(person.keypoints[f](j, 0), person.keypoints[f](j, 1));
-        if (!px.allFinite()) continue;
-        // Joints whose position no parameter moves are still informative (translation, camera).
-        records.push_back({p, f, t, j, px, std::min(1.0, conf), Eigen::Vector3d::Zero(), j});
-      }
-      if (f >= static_cast<int>(person.surface_keypoints.size())) continue;
-      const auto& surface = person.surface_keypoints[f];
-      for (int k = 0; k < surface.rows(); ++k) {
-        const double conf = surface(k, 2);
-        if (!(conf >= options.min_keypoint_confidence) || conf <= 0.0) continue;
-        const Eigen::Vector2d px(surface(k, 0), surface(k, 1));
-        if (!px.allFinite()) continue;
-        records.push_back({p, f, t, surface_points[p][k].joint, px, std::min(1.0, conf),
-                           surface_points[p][k].offset, kAlignmentJoints + k});
-      }
-    }
-  }
-
-  // Inertial terms per person, with heading drift.
-  std::vector<std::vector<std::string>> heading_estimated(P);  // sensor names, per person
-  std::vector<bool> person_has_2d(P, false);
-  for (const auto& r : records) person_has_2d[r.person] = true;
-  for (int p = 0; p < P; ++p) {
-    const FusionPerson& person = persons[p];
-    BodySequence* state = &out.states[p];
-    const int M = person.measurements.num_frames;
-    for (int t = 0; t < M; ++t) {
-      for (int j : person.setup->ActiveJoints()) {
-        problem.AddParameterBlock(state->joint_at(t, j), 3,
-                                  options.multiplicative_rotation_steps ? &rotation_manifold : nullptr);
-      }
-      problem.AddParameterBlock(state->trans_at(t), 3);
-    }
-    HeadingDrift* drift =
-        options.estimate_heading_drift && options.use_imu ? &out.heading[p] : nullptr;
-    if (drift && !options.heading_per_person) {
-      // The sensors not estimated lose their knots (δ = 0): no heading blocks, no terms.
-      const std::vector<bool> observed =
-          heading_observed ? HeadingObservedSensors(*person.setup, records, p,
-                                                    options.heading_min_detected_fraction)
-                           : std::vector<bool>();
-      for (int s = 0; s < drift->num_sensors(); ++s) {
-        const std::string& name = person.setup->sensors[s].name;
-        const bool estimated =
-            heading_all || (heading_observed && observed[s]) ||
-            std::find(heading_sensors.begin(), heading_sensors.end(), name) != heading_sensors.end();
-        if (estimated) {
-          heading_estimated[p].push_back(name);
-        } else {
-          drift->knots[s].clear();
+  // The 2D observations: joints, then surface points, per person and video frame.
+  void CollectReprojectionRecords() {
+    for (int p = 0; p < P; ++p) {
+      const FusionPerson& person = persons[p];
+      for (int f = 0; f < num_video; ++f) {
+        const int t = person.state_frame[f];
+        if (!camera.valid[f] || t < 0 || t >= person.initial.num_frames) continue;
+        for (int j = 0; j < kAlignmentJoints; ++j) {
+          const double conf = person.keypoints[f](j, 2);
+          if (!(conf >= options.min_keypoint_confidence) || conf <= 0.0) continue;
+          const Eigen::Vector2d px(person.keypoints[f](j, 0), person.keypoints[f](j, 1));
+          if (!px.allFinite()) continue;
+          // Joints whose position no parameter moves are still informative (translation, camera).
+          records.push_back({p, f, t, j, px, std::min(1.0, conf), Eigen::Vector3d::Zero(), j});
+        }
+        if (f >= static_cast<int>(person.surface_keypoints.size())) continue;
+        const auto& surface = person.surface_keypoints[f];
+        for (int k = 0; k < surface.rows(); ++k) {
+          const double conf = surface(k, 2);
+          if (!(conf >= options.min_keypoint_confidence) || conf <= 0.0) continue;
+          const Eigen::Vector2d px(surface(k, 0), surface(k, 1));
+          if (!px.allFinite()) continue;
+          records.push_back({p, f, t, surface_points[p][k].joint, px, std::min(1.0, conf),
+                             surface_points[p][k].offset, kAlignmentJoints + k});
         }
       }
     }
-    if (options.use_imu) {
-      AddOrientationTerms(*caches[p], person.measurements, options.orientation_sigma_deg * kDeg,
-                          state, &problem, drift);
-      AddAccelerationTerms(*caches[p], person.measurements, options.acceleration_sigma_mps2, true,
-                           state, &problem, drift);
+
+  }
+
+  // Per person: pose and translation blocks, inertial terms (with heading drift), prior, smoothness.
+  void AddPersonTerms() {
+    heading_estimated.resize(P);  // sensor names, per person
+    std::vector<bool> person_has_2d(P, false);
+    for (const auto& r : records) person_has_2d[r.person] = true;
+    for (int p = 0; p < P; ++p) {
+      const FusionPerson& person = persons[p];
+      BodySequence* state = &out.states[p];
+      const int M = person.measurements.num_frames;
+      for (int t = 0; t < M; ++t) {
+        for (int j : person.setup->ActiveJoints()) {
+          problem->AddParameterBlock(state->joint_at(t, j), 3,
+                                    options.multiplicative_rotation_steps ? &rotation_manifold : nullptr);
+        }
+        problem->AddParameterBlock(state->trans_at(t), 3);
+      }
+      HeadingDrift* drift =
+          options.estimate_heading_drift && options.use_imu ? &out.heading[p] : nullptr;
+      if (drift && !options.heading_per_person) {
+        // The sensors not estimated lose their knots (δ = 0): no heading blocks, no terms.
+        const std::vector<bool> observed =
+            heading_observed ? HeadingObservedSensors(*person.setup, records, p,
+                                                      options.heading_min_detected_fraction)
+                             : std::vector<bool>();
+        for (int s = 0; s < drift->num_sensors(); ++s) {
+          const std::string& name = person.setup->sensors[s].name;
+          const bool estimated =
+              heading_all || (heading_observed && observed[s]) ||
+              std::find(heading_sensors.begin(), heading_sensors.end(), name) != heading_sensors.end();
+          if (estimated) {
+            heading_estimated[p].push_back(name);
+          } else {
+            drift->knots[s].clear();
+          }
+        }
+      }
+      if (options.use_imu) {
+        AddOrientationTerms(*caches[p], person.measurements, options.orientation_sigma_deg * kDeg,
+                            state, problem.get(), drift);
+        AddAccelerationTerms(*caches[p], person.measurements, options.acceleration_sigma_mps2, true,
+                             state, problem.get(), drift);
+      }
+      AddPosePriorTerms(*person.setup, prior, options.prior_weight, options.limit_sigma_rad, state,
+                        problem.get());
+      AddTranslationSmoothnessTerms(person.measurements.rate_hz, options.velocity_sigma_mps, state,
+                                    problem.get());
+      if (options.pose_acceleration_sigma_radps2 > 0.0) {
+        AddPoseAccelerationTerms(*person.setup, person.measurements.rate_hz,
+                                 options.pose_acceleration_sigma_radps2, state, problem.get());
+      }
+      if (drift) {
+        // Per frame: the curvature and gauge priors of FusionOptions, scaled from h to Δ.
+        const double frames_per_interval =
+            std::max(1.0, options.heading_smoothness_interval_s * person.measurements.rate_hz);
+        AddHeadingDriftTerms(options.heading_smoothness_deg * kDeg * std::pow(frames_per_interval, -1.5),
+                             options.heading_prior_deg * kDeg * std::sqrt(frames_per_interval), drift,
+                             problem.get());
+        if (options.heading_anchor_first_knot) {
+          for (auto& knots : drift->knots) {
+            if (!knots.empty() && problem->HasParameterBlock(&knots[0])) {
+              problem->SetParameterBlockConstant(&knots[0]);
+            }
+          }
+        }
+      }
+      if (!person_has_2d[p]) problem->SetParameterBlockConstant(state->trans_at(0));
     }
-    AddPosePriorTerms(*person.setup, prior, options.prior_weight, options.limit_sigma_rad, state,
-                      &problem);
-    AddTranslationSmoothnessTerms(person.measurements.rate_hz, options.velocity_sigma_mps, state,
-                                  &problem);
-    if (options.pose_acceleration_sigma_radps2 > 0.0) {
-      AddPoseAccelerationTerms(*person.setup, person.measurements.rate_hz,
-                               options.pose_acceleration_sigma_radps2, state, &problem);
+
+  }
+
+  // One Huber-robust reprojection term per record, weighted by confidence.
+  void AddReprojectionTerms() {
+    cam_used.assign(num_video, false);
+    for (const ReprojectionRecord& r : records) {
+      // Weight by confidence: σ_eff = σ / √conf.
+      ceres::ResidualBlockId id = AddReprojectionTerm(
+          *caches[r.person], r.state_frame, r.joint, r.observed, r.confidence,
+          options.reprojection_sigma_px, &camera.camera, new ceres::HuberLoss(huber),
+          &out.states[r.person], cam_blocks[r.video_frame].data(), sim_block.data(), problem.get(),
+          r.offset);
+      reprojection_ids.push_back(id);
+      cam_used[r.video_frame] = true;
     }
-    if (drift) {
-      // Per frame: the curvature and gauge priors of FusionOptions, scaled from h to Δ.
-      const double frames_per_interval =
-          std::max(1.0, options.heading_smoothness_interval_s * person.measurements.rate_hz);
-      AddHeadingDriftTerms(options.heading_smoothness_deg * kDeg * std::pow(frames_per_interval, -1.5),
-                           options.heading_prior_deg * kDeg * std::sqrt(frames_per_interval), drift,
-                           &problem);
-      if (options.heading_anchor_first_knot) {
-        for (auto& knots : drift->knots) {
-          if (!knots.empty() && problem.HasParameterBlock(&knots[0])) {
-            problem.SetParameterBlockConstant(&knots[0]);
+
+  }
+
+  // Camera priors (refine_camera) or constant cameras; the similarity's free part by link.
+  void AddCameraTerms() {
+    const double scale = summary.alignment.traj_from_world.scale;
+    for (int f = 0; f < num_video; ++f) {
+      if (!cam_used[f]) continue;
+      double* block = cam_blocks[f].data();
+      if (options.refine_camera) {
+        problem->AddResidualBlock(
+            CameraPriorTerm::Create(block, options.camera_rotation_sigma_deg * kDeg,
+                                    options.camera_position_sigma_m * scale),
+            nullptr, block);
+      } else {
+        problem->SetParameterBlockConstant(block);
+      }
+    }
+    if (!records.empty()) {
+      switch (camera.link) {
+        case CameraLink::kWorld:
+          problem->SetParameterBlockConstant(sim_block.data());
+          break;
+        case CameraLink::kRigid:
+          problem->SetManifold(sim_block.data(), new ceres::SubsetManifold(7, {0, 4, 5, 6}));
+          break;
+        case CameraLink::kSimilarity:
+          problem->SetManifold(sim_block.data(), new ceres::SubsetManifold(7, {4, 5, 6}));
+          break;
+      }
+    }
+
+  }
+
+  // Elimination order: the frames in time order (a frame's heading values with it), then the 7-block.
+  void MakeOrdering() {
+    ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+    int max_group = 0;
+    for (int p = 0; p < P; ++p) {
+      BodySequence* state = &out.states[p];
+      for (int t = 0; t < state->num_frames; ++t) {
+        for (int j : persons[p].setup->ActiveJoints()) ordering->AddElementToGroup(state->joint_at(t, j), t);
+        ordering->AddElementToGroup(state->trans_at(t), t);
+      }
+      max_group = std::max(max_group, state->num_frames);
+    }
+    for (int f = 0; f < num_video; ++f) {
+      if (!cam_used[f]) continue;
+      int group = 0;
+      for (int p = 0; p < P; ++p) group = std::max(group, persons[p].state_frame[f]);
+      ordering->AddElementToGroup(cam_blocks[f].data(), std::max(0, group));
+    }
+    const int last_group = max_group + 1;
+    if (options.estimate_heading_drift) {  // one value per frame: in the frame's group
+      for (int p = 0; p < P; ++p) {
+        for (auto& knots : out.heading[p].knots) {
+          for (size_t t = 0; t < knots.size(); ++t) {
+            if (problem->HasParameterBlock(&knots[t])) ordering->AddElementToGroup(&knots[t], static_cast<int>(t));
           }
         }
       }
     }
-    if (!person_has_2d[p]) problem.SetParameterBlockConstant(state->trans_at(0));
+    if (!records.empty()) ordering->AddElementToGroup(sim_block.data(), last_group);
+
   }
 
-  // Reprojection terms.
-  std::vector<bool> cam_used(num_video, false);
-  const double huber = options.reprojection_huber;  // residuals are in σ units
-  std::vector<ceres::ResidualBlockId> reprojection_ids;
-  for (const ReprojectionRecord& r : records) {
-    // Weight by confidence: σ_eff = σ / √conf.
-    ceres::ResidualBlockId id = AddReprojectionTerm(
-        *caches[r.person], r.state_frame, r.joint, r.observed, r.confidence,
-        options.reprojection_sigma_px, &camera.camera, new ceres::HuberLoss(huber),
-        &out.states[r.person], cam_blocks[r.video_frame].data(), sim_block.data(), &problem,
-        r.offset);
-    reprojection_ids.push_back(id);
-    cam_used[r.video_frame] = true;
-  }
-
-  // Camera priors / constancy.
-  const double scale = summary.alignment.traj_from_world.scale;
-  for (int f = 0; f < num_video; ++f) {
-    if (!cam_used[f]) continue;
-    double* block = cam_blocks[f].data();
-    if (options.refine_camera) {
-      problem.AddResidualBlock(
-          CameraPriorTerm::Create(block, options.camera_rotation_sigma_deg * kDeg,
-                                  options.camera_position_sigma_m * scale),
-          nullptr, block);
-    } else {
-      problem.SetParameterBlockConstant(block);
-    }
-  }
-  if (!records.empty()) {
-    switch (camera.link) {
-      case CameraLink::kWorld:
-        problem.SetParameterBlockConstant(sim_block.data());
-        break;
-      case CameraLink::kRigid:
-        problem.SetManifold(sim_block.data(), new ceres::SubsetManifold(7, {0, 4, 5, 6}));
-        break;
-      case CameraLink::kSimilarity:
-        problem.SetManifold(sim_block.data(), new ceres::SubsetManifold(7, {4, 5, 6}));
-        break;
-    }
-  }
-
-  // Elimination order: the frames in time order (the system is banded in time; a frame's heading
-  // values with it), then the 7-block, which couples everything.
-  auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
-  int max_group = 0;
-  for (int p = 0; p < P; ++p) {
-    BodySequence* state = &out.states[p];
-    for (int t = 0; t < state->num_frames; ++t) {
-      for (int j : persons[p].setup->ActiveJoints()) ordering->AddElementToGroup(state->joint_at(t, j), t);
-      ordering->AddElementToGroup(state->trans_at(t), t);
-    }
-    max_group = std::max(max_group, state->num_frames);
-  }
-  for (int f = 0; f < num_video; ++f) {
-    if (!cam_used[f]) continue;
-    int group = 0;
-    for (int p = 0; p < P; ++p) group = std::max(group, persons[p].state_frame[f]);
-    ordering->AddElementToGroup(cam_blocks[f].data(), std::max(0, group));
-  }
-  const int last_group = max_group + 1;
-  if (options.estimate_heading_drift) {  // one value per frame: in the frame's group
-    for (int p = 0; p < P; ++p) {
-      for (auto& knots : out.heading[p].knots) {
-        for (size_t t = 0; t < knots.size(); ++t) {
-          if (problem.HasParameterBlock(&knots[t])) ordering->AddElementToGroup(&knots[t], static_cast<int>(t));
-        }
-      }
-    }
-  }
-  if (!records.empty()) ordering->AddElementToGroup(sim_block.data(), last_group);
-
-  // RMS of the reprojection residuals in pixels (before the loss).
-  // Records are grouped by (person, video frame): the frame's kinematics are computed once.
-  auto reprojection_rms = [&](std::vector<double>* per_person,
-                              std::vector<double>* per_person_inlier) {
+  // RMS of the reprojection residuals in pixels (before the loss), per person (and of the
+  // inliers, within the Huber threshold). Records are grouped by (person, video frame): the
+  // frame's kinematics are computed once.
+  void ReprojectionRms(std::vector<double>* per_person, std::vector<double>* per_person_inlier) const {
     std::vector<double> sum(P, 0.0), sum_in(P, 0.0);
     std::vector<int> n(P, 0), n_in(P, 0);
     FrameKinematics fk;
@@ -641,179 +646,266 @@ FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionC
       (*per_person)[p] = n[p] ? std::sqrt(sum[p] / n[p]) : 0.0;
       if (per_person_inlier) (*per_person_inlier)[p] = n_in[p] ? std::sqrt(sum_in[p] / n_in[p]) : 0.0;
     }
-  };
-  std::vector<double> rms_initial;
-  reprojection_rms(&rms_initial, nullptr);
-  summary.setup_s = Seconds(start);
-  Progress::Message("fusion", StrCat(records.size(), " 2D terms over ", P, " person(s), ",
-                                     problem.NumParameterBlocks(), " parameter blocks; solving"),
-                    quiet);
+  }
 
-  // The banded solver when the problem has its layout: each person's frames a chain (with the
-  // frame's heading values), the 7-block the border (cameras held).
-  BandedLayout layout;
-  for (int p = 0; p < P; ++p) {
-    BodySequence* state = &out.states[p];
-    layout.chains.emplace_back(state->num_frames);
-    for (int t = 0; t < state->num_frames; ++t) {
-      for (int j : persons[p].setup->ActiveJoints()) layout.chains[p][t].push_back(state->joint_at(t, j));
-      layout.chains[p][t].push_back(state->trans_at(t));
-      if (options.estimate_heading_drift) {
-        for (auto& knots : out.heading[p].knots) {
-          if (!knots.empty() && problem.HasParameterBlock(&knots[t])) {
-            layout.chains[p][t].push_back(&knots[t]);
+  // The banded solver where the problem has its layout, else Ceres' sparse Cholesky.
+  void Solve() {
+    ReprojectionRms(&rms_initial, nullptr);
+    summary.setup_s = Seconds(start);
+    Progress::Message("fusion", StrCat(records.size(), " 2D terms over ", P, " person(s), ",
+                                       problem->NumParameterBlocks(), " parameter blocks; solving"),
+                      quiet);
+
+    BandedLayout layout;
+    for (int p = 0; p < P; ++p) {
+      BodySequence* state = &out.states[p];
+      layout.chains.emplace_back(state->num_frames);
+      for (int t = 0; t < state->num_frames; ++t) {
+        for (int j : persons[p].setup->ActiveJoints()) layout.chains[p][t].push_back(state->joint_at(t, j));
+        layout.chains[p][t].push_back(state->trans_at(t));
+        if (options.estimate_heading_drift) {
+          for (auto& knots : out.heading[p].knots) {
+            if (!knots.empty() && problem->HasParameterBlock(&knots[t])) {
+              layout.chains[p][t].push_back(&knots[t]);
+            }
           }
         }
       }
     }
-  }
-  if (!records.empty()) layout.border.push_back(sim_block.data());
-  std::unique_ptr<BandedLm> banded;
-  if (options.solver == SipSolver::kBanded) {
-    BandedLmOptions bo;
-    bo.max_iterations = options.iterations;
-    bo.num_threads = options.num_threads;
-    bo.verbose = options.verbose;
-    banded = std::make_unique<BandedLm>(&problem, &callback, layout, bo);
-    if (!banded->ok()) {
-      Progress::Message("fusion", StrCat("banded solver not applicable (", banded->why(),
-                                         "): using Ceres' sparse Cholesky"), quiet);
-      banded.reset();
+    if (!records.empty()) layout.border.push_back(sim_block.data());
+    std::unique_ptr<BandedLm> banded;
+    if (options.solver == SipSolver::kBanded) {
+      BandedLmOptions bo;
+      bo.max_iterations = options.iterations;
+      bo.num_threads = options.num_threads;
+      bo.verbose = options.verbose;
+      banded = std::make_unique<BandedLm>(problem.get(), callback.get(), layout, bo);
+      if (!banded->ok()) {
+        Progress::Message("fusion", StrCat("banded solver not applicable (", banded->why(),
+                                           "): using Ceres' sparse Cholesky"), quiet);
+        banded.reset();
+      }
     }
-  }
 
-  ceres::Solver::Options solver;
-  solver.minimizer_type = ceres::TRUST_REGION;
-  solver.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-  solver.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
-  solver.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
-  solver.linear_solver_ordering = ordering;
-  solver.num_threads = options.num_threads;
-  solver.max_num_iterations = options.iterations;
-  solver.logging_type = ceres::SILENT;
-  StderrIterationLog iteration_log;
-  if (options.verbose) solver.callbacks.push_back(&iteration_log);
-  const auto solve_start = std::chrono::steady_clock::now();
-  if (banded) {
-    const BandedLmSummary b = banded->Solve();
-    summary.solver = "banded";
-    summary.iterations = b.iterations;
-    summary.initial_cost = b.initial_cost;
-    summary.final_cost = b.final_cost;
-    summary.termination = b.termination;
-    summary.num_parameters = b.num_parameters;
-    summary.num_residuals = b.num_residuals;
-    summary.residual_s = b.residual_s;
-    summary.jacobian_s = b.jacobian_s;
-    summary.linear_solver_s = b.linear_solver_s;
-  } else {
-    ceres::Solver::Summary ceres_summary;
-    ceres::Solve(solver, &problem, &ceres_summary);
-    if (ceres_summary.termination_type == ceres::FAILURE) {
-      throw Error(StrCat("fusion: Ceres failed: ", ceres_summary.message));
+    ceres::Solver::Options solver;
+    solver.minimizer_type = ceres::TRUST_REGION;
+    solver.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+    solver.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+    solver.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+    solver.linear_solver_ordering = ordering;
+    solver.num_threads = options.num_threads;
+    solver.max_num_iterations = options.iterations;
+    solver.logging_type = ceres::SILENT;
+    StderrIterationLog iteration_log;
+    if (options.verbose) solver.callbacks.push_back(&iteration_log);
+    const auto solve_start = std::chrono::steady_clock::now();
+    if (banded) {
+      const BandedLmSummary b = banded->Solve();
+      summary.solver = "banded";
+      summary.iterations = b.iterations;
+      summary.initial_cost = b.initial_cost;
+      summary.final_cost = b.final_cost;
+      summary.termination = b.termination;
+      summary.num_parameters = b.num_parameters;
+      summary.num_residuals = b.num_residuals;
+      summary.residual_s = b.residual_s;
+      summary.jacobian_s = b.jacobian_s;
+      summary.linear_solver_s = b.linear_solver_s;
+    } else {
+      ceres::Solver::Summary ceres_summary;
+      ceres::Solve(solver, problem.get(), &ceres_summary);
+      if (ceres_summary.termination_type == ceres::FAILURE) {
+        throw Error(StrCat("fusion: Ceres failed: ", ceres_summary.message));
+      }
+      summary.solver = "ceres";
+      summary.iterations = ceres_summary.num_successful_steps + ceres_summary.num_unsuccessful_steps;
+      summary.initial_cost = ceres_summary.initial_cost;
+      summary.final_cost = ceres_summary.final_cost;
+      summary.termination = ceres_summary.message;
+      summary.num_parameters = ceres_summary.num_effective_parameters;
+      summary.num_residuals = ceres_summary.num_residuals;
+      summary.residual_s = ceres_summary.residual_evaluation_time_in_seconds;
+      summary.jacobian_s = ceres_summary.jacobian_evaluation_time_in_seconds;
+      summary.linear_solver_s = ceres_summary.linear_solver_time_in_seconds;
     }
-    summary.solver = "ceres";
-    summary.iterations = ceres_summary.num_successful_steps + ceres_summary.num_unsuccessful_steps;
-    summary.initial_cost = ceres_summary.initial_cost;
-    summary.final_cost = ceres_summary.final_cost;
-    summary.termination = ceres_summary.message;
-    summary.num_parameters = ceres_summary.num_effective_parameters;
-    summary.num_residuals = ceres_summary.num_residuals;
-    summary.residual_s = ceres_summary.residual_evaluation_time_in_seconds;
-    summary.jacobian_s = ceres_summary.jacobian_evaluation_time_in_seconds;
-    summary.linear_solver_s = ceres_summary.linear_solver_time_in_seconds;
+    summary.solve_s = Seconds(solve_start);
+
   }
-  summary.solve_s = Seconds(solve_start);
 
   // Joint uncertainty at the state frames the video frames map to (the problem is alive).
-  if (options.estimate_uncertainty) {
-    std::vector<JointUncertaintyRequest> requests(P);
-    for (int p = 0; p < P; ++p) {
-      requests[p].setup = persons[p].setup;
-      requests[p].state = &out.states[p];
-      const int M = out.states[p].num_frames;
-      std::vector<char> seen(M, 0);
-      for (int t : persons[p].state_frame) {
-        if (t >= 0 && t < M && !seen[t]) {
-          seen[t] = 1;
-          requests[p].frames.push_back(t);
-        }
-      }
-      std::sort(requests[p].frames.begin(), requests[p].frames.end());
-    }
-    JointUncertaintyOptions uo = options.uncertainty;
-    uo.num_threads = options.num_threads;
-    std::vector<std::vector<FrameJointUncertainty>> unc;
-    std::string why;
-    if (ComputeJointUncertainty(&problem, requests, uo, &unc, &summary.uncertainty, &why)) {
-      out.joint_std_m.assign(P, {});
+  void EstimateUncertainty() {
+    if (options.estimate_uncertainty) {
+      std::vector<JointUncertaintyRequest> requests(P);
       for (int p = 0; p < P; ++p) {
-        std::vector<const JointMatrix24*> at_state(out.states[p].num_frames, nullptr);
-        for (const FrameJointUncertainty& f : unc[p]) at_state[f.frame] = &f.joint_std_m;
-        out.joint_std_m[p].assign(num_video, JointMatrix24::Constant(std::numeric_limits<double>::quiet_NaN()));
-        for (int f = 0; f < num_video; ++f) {
-          const int t = persons[p].state_frame[f];
-          if (t >= 0 && t < out.states[p].num_frames && at_state[t]) out.joint_std_m[p][f] = *at_state[t];
+        requests[p].setup = persons[p].setup;
+        requests[p].state = &out.states[p];
+        const int M = out.states[p].num_frames;
+        std::vector<char> seen(M, 0);
+        for (int t : persons[p].state_frame) {
+          if (t >= 0 && t < M && !seen[t]) {
+            seen[t] = 1;
+            requests[p].frames.push_back(t);
+          }
         }
+        std::sort(requests[p].frames.begin(), requests[p].frames.end());
       }
-      Progress::Message("fusion", summary.uncertainty.BriefReport(), quiet);
-    } else {
-      summary.uncertainty_error = why;
-      Progress::Message("fusion", "no joint uncertainty: " + why, quiet);
+      JointUncertaintyOptions uo = options.uncertainty;
+      uo.num_threads = options.num_threads;
+      std::vector<std::vector<FrameJointUncertainty>> unc;
+      std::string why;
+      if (ComputeJointUncertainty(problem.get(), requests, uo, &unc, &summary.uncertainty, &why)) {
+        out.joint_std_m.assign(P, {});
+        for (int p = 0; p < P; ++p) {
+          std::vector<const JointMatrix24*> at_state(out.states[p].num_frames, nullptr);
+          for (const FrameJointUncertainty& f : unc[p]) at_state[f.frame] = &f.joint_std_m;
+          out.joint_std_m[p].assign(num_video, JointMatrix24::Constant(std::numeric_limits<double>::quiet_NaN()));
+          for (int f = 0; f < num_video; ++f) {
+            const int t = persons[p].state_frame[f];
+            if (t >= 0 && t < out.states[p].num_frames && at_state[t]) out.joint_std_m[p][f] = *at_state[t];
+          }
+        }
+        Progress::Message("fusion", summary.uncertainty.BriefReport(), quiet);
+      } else {
+        summary.uncertainty_error = why;
+        Progress::Message("fusion", "no joint uncertainty: " + why, quiet);
+      }
+    }
+
+  }
+
+  // Cameras, similarity and per-person statistics into the output.
+  void WriteOutputs() {
+    out.traj_from_world = SimFromBlock(sim_block.data());
+    out.cam_from_traj.resize(num_video);
+    out.cam_from_world.resize(num_video);
+    double rot2 = 0.0, pos2 = 0.0;
+    int changed = 0;
+    for (int f = 0; f < num_video; ++f) {
+      out.cam_from_traj[f] = cam_used[f] ? CameraFromBlock(cam_blocks[f].data()) : camera.cam_from_traj[f];
+      out.cam_from_world[f] = MetricCamFromWorld(out.cam_from_traj[f], out.traj_from_world);
+      if (cam_used[f]) {
+        const Eigen::Matrix3d r0 = camera.cam_from_traj[f].topLeftCorner<3, 3>();
+        const Eigen::Matrix3d r1 = out.cam_from_traj[f].topLeftCorner<3, 3>();
+        rot2 += std::pow(LogSO3(Eigen::Matrix3d(r1 * r0.transpose())).norm() / kDeg, 2);
+        const Eigen::Vector3d c0 = -r0.transpose() * camera.cam_from_traj[f].topRightCorner<3, 1>();
+        const Eigen::Vector3d c1 = -r1.transpose() * out.cam_from_traj[f].topRightCorner<3, 1>();
+        pos2 += ((c1 - c0) / out.traj_from_world.scale).squaredNorm();
+        ++changed;
+      }
+    }
+    if (changed) {
+      summary.camera_rotation_change_rms_deg = std::sqrt(rot2 / changed);
+      summary.camera_position_change_rms_m = std::sqrt(pos2 / changed);
+    }
+    std::vector<double> rms_final, rms_inlier;
+    ReprojectionRms(&rms_final, &rms_inlier);
+    for (int p = 0; p < P; ++p) {
+      FusionPersonStats st;
+      st.id = persons[p].id;
+      std::vector<bool> frame_seen(num_video, false);
+      for (const auto& r : records) {
+        if (r.person != p) continue;
+        ++st.reprojection_terms;
+        frame_seen[r.video_frame] = true;
+      }
+      st.frames_with_detection = static_cast<int>(std::count(frame_seen.begin(), frame_seen.end(), true));
+      st.reprojection_rms_px_initial = rms_initial[p];
+      st.reprojection_rms_px = rms_final[p];
+      st.reprojection_inlier_rms_px = rms_inlier[p];
+      st.orientation_rms_deg = OrientationRmsDeg(*persons[p].setup, persons[p].measurements,
+                                                 out.states[p],
+                                                 options.estimate_heading_drift ? &out.heading[p] : nullptr);
+      double max_drift = 0.0;
+      for (const auto& knots : out.heading[p].knots) {
+        for (double k : knots) max_drift = std::max(max_drift, std::abs(k));
+      }
+      st.heading_drift_max_deg = max_drift / kDeg;
+      st.heading_sensors = heading_estimated[p];
+      summary.persons.push_back(st);
+    }
+    Progress::Message("fusion", summary.BriefReport(), quiet);
+  }
+
+  FusionOutput TakeOutput() { return std::move(out); }
+
+  const std::vector<FusionPerson>& persons;
+  const FusionCamera& camera;
+  const PosePrior& prior;
+  const FusionOptions& options;
+  const bool quiet;
+  const int P, num_video;
+  const std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
+  FusionOutput out;
+  FusionSummary& summary = out.summary;
+  std::vector<std::unique_ptr<KinematicsCache>> caches;
+  std::vector<KinematicsCache*> cache_ptrs;
+  std::unique_ptr<CompositeCallback> callback;
+  AxisAngleRightManifold rotation_manifold;  // one instance for every pose block
+  std::unique_ptr<ceres::Problem> problem;   // after the callback and the manifold it uses
+  bool heading_all = false, heading_observed = false;
+  std::vector<std::string> heading_sensors;
+  std::vector<std::array<double, 6>> cam_blocks;
+  std::array<double, 7> sim_block;
+  std::vector<std::vector<SurfacePoint>> surface_points;
+  std::vector<ReprojectionRecord> records;
+  std::vector<std::vector<std::string>> heading_estimated;  // sensor names, per person
+  std::vector<bool> cam_used;
+  const double huber = options.reprojection_huber;  // residuals are in σ units
+  std::vector<ceres::ResidualBlockId> reprojection_ids;
+  std::shared_ptr<ceres::ParameterBlockOrdering> ordering;
+  std::vector<double> rms_initial;  // per person, before the solve (px)
+};
+
+}  // namespace
+
+void CheckFusionInputs(const std::vector<FusionPerson>& persons, const FusionCamera& camera,
+                       const FusionOptions& options) {
+  std::string problem_text;
+  VIPCAP_CHECK(options.Check(&problem_text), "FusionOptions: ", problem_text);
+  VIPCAP_CHECK(!persons.empty(), "fusion needs at least one person");
+  const int num_video = static_cast<int>(camera.cam_from_traj.size());
+  VIPCAP_CHECK(static_cast<int>(camera.valid.size()) == num_video, "camera valid size");
+  VIPCAP_CHECK(camera.video_rate_hz > 0.0, "video rate");
+  for (const FusionPerson& p : persons) {
+    VIPCAP_CHECK(p.setup != nullptr, p.id, ": no setup");
+    VIPCAP_CHECK(p.measurements.Check(p.setup->num_sensors(), &problem_text), p.id, ": ", problem_text);
+    VIPCAP_CHECK(p.initial.num_frames == p.measurements.num_frames, p.id, ": initial frames");
+    VIPCAP_CHECK(static_cast<int>(p.state_frame.size()) == num_video &&
+                     static_cast<int>(p.keypoints.size()) == num_video,
+                 p.id, ": per-video-frame arrays must have ", num_video, " entries");
+    VIPCAP_CHECK(p.surface_keypoints.empty() ||
+                     static_cast<int>(p.surface_keypoints.size()) == num_video,
+                 p.id, ": surface_keypoints must be empty or have ", num_video, " entries");
+    for (const auto& k : p.surface_keypoints) {
+      VIPCAP_CHECK(k.rows() == 0 || k.rows() == static_cast<int>(p.surface_vertices.size()),
+                   p.id, ": surface_keypoints rows must match surface_vertices");
+    }
+    for (int v : p.surface_vertices) {
+      VIPCAP_CHECK(v >= 0 && v < p.setup->model->num_vertices(), p.id, ": surface vertex ", v);
     }
   }
 
-  // Outputs.
-  out.traj_from_world = SimFromBlock(sim_block.data());
-  out.cam_from_traj.resize(num_video);
-  out.cam_from_world.resize(num_video);
-  double rot2 = 0.0, pos2 = 0.0;
-  int changed = 0;
-  for (int f = 0; f < num_video; ++f) {
-    out.cam_from_traj[f] = cam_used[f] ? CameraFromBlock(cam_blocks[f].data()) : camera.cam_from_traj[f];
-    out.cam_from_world[f] = MetricCamFromWorld(out.cam_from_traj[f], out.traj_from_world);
-    if (cam_used[f]) {
-      const Eigen::Matrix3d r0 = camera.cam_from_traj[f].topLeftCorner<3, 3>();
-      const Eigen::Matrix3d r1 = out.cam_from_traj[f].topLeftCorner<3, 3>();
-      rot2 += std::pow(LogSO3(Eigen::Matrix3d(r1 * r0.transpose())).norm() / kDeg, 2);
-      const Eigen::Vector3d c0 = -r0.transpose() * camera.cam_from_traj[f].topRightCorner<3, 1>();
-      const Eigen::Vector3d c1 = -r1.transpose() * out.cam_from_traj[f].topRightCorner<3, 1>();
-      pos2 += ((c1 - c0) / out.traj_from_world.scale).squaredNorm();
-      ++changed;
-    }
-  }
-  if (changed) {
-    summary.camera_rotation_change_rms_deg = std::sqrt(rot2 / changed);
-    summary.camera_position_change_rms_m = std::sqrt(pos2 / changed);
-  }
-  std::vector<double> rms_final, rms_inlier;
-  reprojection_rms(&rms_final, &rms_inlier);
-  for (int p = 0; p < P; ++p) {
-    FusionPersonStats st;
-    st.id = persons[p].id;
-    std::vector<bool> frame_seen(num_video, false);
-    for (const auto& r : records) {
-      if (r.person != p) continue;
-      ++st.reprojection_terms;
-      frame_seen[r.video_frame] = true;
-    }
-    st.frames_with_detection = static_cast<int>(std::count(frame_seen.begin(), frame_seen.end(), true));
-    st.reprojection_rms_px_initial = rms_initial[p];
-    st.reprojection_rms_px = rms_final[p];
-    st.reprojection_inlier_rms_px = rms_inlier[p];
-    st.orientation_rms_deg = OrientationRmsDeg(*persons[p].setup, persons[p].measurements,
-                                               out.states[p],
-                                               options.estimate_heading_drift ? &out.heading[p] : nullptr);
-    double max_drift = 0.0;
-    for (const auto& knots : out.heading[p].knots) {
-      for (double k : knots) max_drift = std::max(max_drift, std::abs(k));
-    }
-    st.heading_drift_max_deg = max_drift / kDeg;
-    st.heading_sensors = heading_estimated[p];
-    summary.persons.push_back(st);
-  }
-  Progress::Message("fusion", summary.BriefReport(), quiet);
-  return out;
+}
+
+FusionOutput SolveFusion(const std::vector<FusionPerson>& persons, const FusionCamera& camera,
+                         const PosePrior& prior, const FusionOptions& options, bool quiet) {
+  CheckFusionInputs(persons, camera, options);
+  FusionBuilder b(persons, camera, prior, options, quiet);
+  b.StartStates();
+  b.LinkCamera();
+  b.CreateProblem();
+  b.PrepareHeadingDrift();
+  b.PrepareCameraBlocks();
+  b.PrepareSurfacePoints();
+  b.CollectReprojectionRecords();
+  b.AddPersonTerms();
+  b.AddReprojectionTerms();
+  b.AddCameraTerms();
+  b.MakeOrdering();
+  b.Solve();
+  b.EstimateUncertainty();
+  b.WriteOutputs();
+  return b.TakeOutput();
 }
 
 }  // namespace vipcap
