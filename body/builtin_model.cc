@@ -329,14 +329,11 @@ RowMatrixX3d BuiltinDesignJoints() {
 
 BodyModelData MakeBuiltinBodyModelData() { return MakeBuiltinBodyModelData({}); }
 
-BodyModelData MakeBuiltinBodyModelData(const BuiltinBodyModelOptions& options) {
-  VIPCAP_CHECK(options.Check(), "invalid BuiltinBodyModelOptions");
-  const RowMatrixX3d J = BuiltinDesignJoints();
-  const auto& parents = SmplParents();
-  const BodyShape shape = builtin_internal::MakeBodyShape(J, kBuiltinSoleY);
-  const auto f = [&shape](const Vector3d& p) { return shape.Evaluate(p); };
+namespace {
 
-  // --- Mesh.
+// The template mesh: the body shape's zero set polygonised on a grid, cleaned and relaxed.
+TriMesh BuildMesh(const BodyShape& shape, const BuiltinBodyModelOptions& options) {
+  const auto f = [&shape](const Vector3d& p) { return shape.Evaluate(p); };
   const double h = options.grid_spacing;
   Eigen::AlignedBox3d box = shape.Bounds();
   box.min().array() -= 2.5 * h;
@@ -356,11 +353,13 @@ BodyModelData MakeBuiltinBodyModelData(const BuiltinBodyModelOptions& options) {
   builtin_internal::KeepLargestComponent(&mesh);
   builtin_internal::CollapseShortEdges(options.collapse_length * h, &mesh);
   builtin_internal::RelaxOntoSurface(f, options.relax_iterations, &mesh);
-  const int V = static_cast<int>(mesh.vertices.size());
-  const std::vector<std::vector<int>> nb = builtin_internal::VertexNeighbors(mesh);
-  const std::vector<Vector3d> normals = builtin_internal::VertexNormals(mesh);
+  return mesh;
+}
 
-  // --- Part labels.
+// Each vertex's part (the joint whose segment owns it), cleaned of isolated labels.
+std::vector<int> PartLabels(const TriMesh& mesh, const BodyShape& shape, const RowMatrixX3d& J,
+                            const std::vector<std::vector<int>>& nb) {
+  const int V = static_cast<int>(mesh.vertices.size());
   std::vector<int> labels(V);
   for (int v = 0; v < V; ++v) {
     const Vector3d& p = mesh.vertices[v];
@@ -368,8 +367,15 @@ BodyModelData MakeBuiltinBodyModelData(const BuiltinBodyModelOptions& options) {
   }
   CleanLabels(nb, &labels);
 
-  // --- Skinning weights: diffuse the one-hot labels on the mesh graph
-  // (w ← ½ w + ½ mean of the neighbours' w), then drop weights below min_weight.
+  return labels;
+}
+
+// Skinning weights: the one-hot labels diffused on the mesh graph (w ← ½ w + ½ mean of the
+// neighbours' w), then weights below min_weight dropped and each row normalised.
+Eigen::MatrixXd SkinningWeights(const std::vector<int>& labels, const std::vector<std::vector<int>>& nb,
+                                const BuiltinBodyModelOptions& options) {
+  const int V = static_cast<int>(labels.size());
+  const double h = options.grid_spacing;
   constexpr int kJ = kSmplNumJoints;
   std::vector<double> w(static_cast<size_t>(V) * kJ, 0.0), w_next(w.size());
   for (int v = 0; v < V; ++v) w[static_cast<size_t>(v) * kJ + labels[v]] = 1.0;
@@ -404,21 +410,28 @@ BodyModelData MakeBuiltinBodyModelData(const BuiltinBodyModelOptions& options) {
     W.row(v) /= sum;
   }
 
-  // --- Joint regressor.
+  return W;
+}
+
+Eigen::MatrixXd JointRegressor(const RowMatrixX3d& J, const TriMesh& mesh, const std::vector<int>& labels,
+                               double h) {
+  const int V = static_cast<int>(mesh.vertices.size());
   Eigen::MatrixXd regressor(kSmplNumJoints, V);
   const double slab = std::max(0.012, 0.8 * h);
   for (int j = 0; j < kSmplNumJoints; ++j) {
     regressor.row(j) = RegressorRow(j, J, mesh, labels, slab).transpose();
   }
 
-  // --- Template and its extent.
-  RowMatrixX3d T(V, 3);
-  for (int v = 0; v < V; ++v) T.row(v) = mesh.vertices[v].transpose();
+  return regressor;
+}
+
+// The shape space (3V×10): displacement fields of the template T, one per named β.
+Eigen::MatrixXd ShapeSpace(const RowMatrixX3d& T, const Eigen::MatrixXd& W,
+                           const std::vector<Vector3d>& normals, const RowMatrixX3d& J) {
+  const int V = static_cast<int>(T.rows());
   const double y_min = T.col(1).minCoeff(), y_max = T.col(1).maxCoeff();
   const double height = y_max - y_min;
   const double x_tip_left = T.col(0).maxCoeff(), x_tip_right = -T.col(0).minCoeff();
-
-  // --- Shape space (3V×10): displacement fields of the template.
   Eigen::MatrixXd S = Eigen::MatrixXd::Zero(3 * V, kSmplNumBetas);
   auto set = [&S](int v, int b, const Vector3d& d) { S.block<3, 1>(3 * v, b) = d; };
   std::array<double, kSmplNumJoints> girth{}, limb{};
@@ -502,11 +515,18 @@ BodyModelData MakeBuiltinBodyModelData(const BuiltinBodyModelOptions& options) {
     set(v, 9, t * normals[v]);
   }
 
-  // --- Pose correctives (3V×207): at knees and elbows push the skin out along its normal by
-  // c·(1 − cos θ)·exp(−(d − r)²/2σ²), with θ the joint's rotation angle, d the vertex's distance
-  // to the joint and r the skin's smallest distance to it (so the push is c where the skin is
-  // closest to the joint). 1 − cos θ = −½ tr(R − I): linear in the pose features, as SMPL's
-  // pose blend shapes are. It counteracts the volume loss of linear blend skinning at bends.
+  return S;
+}
+
+// Pose correctives (3V×207): at knees and elbows push the skin out along its normal by
+// c·(1 − cos θ)·exp(−(d − r)²/2σ²), with θ the joint's rotation angle, d the vertex's distance
+// to the joint and r the skin's smallest distance to it (so the push is c where the skin is
+// closest to the joint). 1 − cos θ = −½ tr(R − I): linear in the pose features, as SMPL's
+// pose blend shapes are. It counteracts the volume loss of linear blend skinning at bends.
+Eigen::MatrixXd PoseCorrectives(const RowMatrixX3d& T, const Eigen::MatrixXd& W,
+                                const std::vector<Vector3d>& normals, const RowMatrixX3d& J) {
+  const int V = static_cast<int>(T.rows());
+  const auto& parents = SmplParents();
   Eigen::MatrixXd P = Eigen::MatrixXd::Zero(3 * V, kSmplNumPoseFeatures);
   const double sigma = 0.04;
   for (const auto& [j, c] :
@@ -531,7 +551,12 @@ BodyModelData MakeBuiltinBodyModelData(const BuiltinBodyModelOptions& options) {
     }
   }
 
-  // --- Landmarks.
+  return P;
+}
+
+// The sensor-site landmarks (docs/body-model.md), picked on the template by part and position.
+std::map<std::string, int> Landmarks(const TriMesh& mesh, const std::vector<int>& labels,
+                                     const RowMatrixX3d& J) {
   std::map<std::string, int> marks;
   auto near_x = [](double x0) {
     return [x0](const Vector3d& p) { return std::abs(p.x() - x0) < 0.01; };
@@ -574,6 +599,30 @@ BodyModelData MakeBuiltinBodyModelData(const BuiltinBodyModelOptions& options) {
       mesh, labels, kPelvis,
       [&](const Vector3d& p) { return std::abs(p.y() - (J(kPelvis, 1) + 0.03)) < 0.01; },
       [](const Vector3d& p) { return -p.z() - 0.2 * std::abs(p.x()); }, "back");
+
+  return marks;
+}
+
+}  // namespace
+
+BodyModelData MakeBuiltinBodyModelData(const BuiltinBodyModelOptions& options) {
+  VIPCAP_CHECK(options.Check(), "invalid BuiltinBodyModelOptions");
+  const RowMatrixX3d J = BuiltinDesignJoints();
+  const auto& parents = SmplParents();
+  const BodyShape shape = builtin_internal::MakeBodyShape(J, kBuiltinSoleY);
+  const double h = options.grid_spacing;
+  const TriMesh mesh = BuildMesh(shape, options);
+  const int V = static_cast<int>(mesh.vertices.size());
+  const std::vector<std::vector<int>> nb = builtin_internal::VertexNeighbors(mesh);
+  const std::vector<Vector3d> normals = builtin_internal::VertexNormals(mesh);
+  const std::vector<int> labels = PartLabels(mesh, shape, J, nb);
+  Eigen::MatrixXd W = SkinningWeights(labels, nb, options);
+  Eigen::MatrixXd regressor = JointRegressor(J, mesh, labels, h);
+  RowMatrixX3d T(V, 3);
+  for (int v = 0; v < V; ++v) T.row(v) = mesh.vertices[v].transpose();
+  Eigen::MatrixXd S = ShapeSpace(T, W, normals, J);
+  Eigen::MatrixXd P = PoseCorrectives(T, W, normals, J);
+  std::map<std::string, int> marks = Landmarks(mesh, labels, J);
 
   // --- Assemble.
   BodyModelData d;
