@@ -235,11 +235,9 @@ bool BoardPoseOptions::Check(std::string* problem) const {
   return true;
 }
 
-BoardPose EstimateBoardPose(const std::vector<AprilTagDetection>& detections,
-                            const BoardLayout& layout, const Eigen::Matrix3d& camera_matrix,
-                            const Eigen::VectorXd& distortion, const BoardPoseOptions& options) {
-  std::string problem;
-  VIPCAP_CHECK(options.Check(&problem), "BoardPoseOptions: ", problem);
+namespace {
+
+void CheckCamera(const Eigen::Matrix3d& camera_matrix, const Eigen::VectorXd& distortion) {
   const Eigen::Matrix3d& K = camera_matrix;
   VIPCAP_CHECK(K.allFinite() && K(0, 0) > 0 && K(1, 1) > 0 && K(1, 0) == 0 && K(2, 0) == 0 &&
                    K(2, 1) == 0 && K(2, 2) == 1,
@@ -252,8 +250,11 @@ BoardPose EstimateBoardPose(const std::vector<AprilTagDetection>& detections,
   VIPCAP_CHECK(n_dist < 14 || (distortion(12) == 0 && distortion(13) == 0),
                "tilted-sensor distortion terms are not supported");
 
-  BoardPose pose;
-  // 1. Candidate tags: known, decoded well enough, detected once.
+}
+
+// 1. Candidate tags: known, decoded well enough, detected once; sorted by id.
+std::vector<const AprilTagDetection*> CandidateTags(const std::vector<AprilTagDetection>& detections,
+                                                    const BoardLayout& layout, const BoardPoseOptions& options) {
   std::map<int, int> count_by_id;
   for (const AprilTagDetection& d : detections) {
     if (layout.count(d.id) != 0 && d.hamming <= options.max_hamming &&
@@ -274,36 +275,55 @@ BoardPose EstimateBoardPose(const std::vector<AprilTagDetection>& detections,
   }
   std::sort(tags.begin(), tags.end(),
             [](const AprilTagDetection* a, const AprilTagDetection* b) { return a->id < b->id; });
-  if (static_cast<int>(tags.size()) < options.min_tags) {
-    return Invalid(pose, StrCat(tags.size(), " usable board tags, min_tags is ", options.min_tags));
-  }
 
-  // 2. Undistort all corners.
+  return tags;
+}
+
+// 2. Every corner undistorted, with its board point and bearing.
+bool UndistortCorners(const std::vector<const AprilTagDetection*>& tags, const BoardLayout& layout,
+                      const Eigen::Matrix3d& K, const Eigen::VectorXd& distortion,
+                      const BoardPoseOptions& options, std::vector<Corner>* corners,
+                      opengv::bearingVectors_t* bearings, opengv::points_t* points, std::string* why) {
   std::vector<Eigen::Vector2d> pixels;
   for (const AprilTagDetection* d : tags) {
     for (const Eigen::Vector2d& c : d->corners_in_image) pixels.push_back(c);
   }
   const std::vector<Eigen::Vector2d> normalised =
       Undistort(pixels, K, distortion, options.undistort_tolerance);
-  std::vector<Corner> corners(pixels.size());
-  opengv::bearingVectors_t bearings;
-  opengv::points_t points;
-  for (size_t i = 0; i < corners.size(); ++i) {
-    Corner& c = corners[i];
+  corners->resize(pixels.size());
+  for (size_t i = 0; i < corners->size(); ++i) {
+    Corner& c = (*corners)[i];
     c.tag = static_cast<int>(i / 4);
     c.in_world = layout.at(tags[i / 4]->id)[i % 4];
     c.normalised = normalised[i];
     c.undistorted_px = (K * normalised[i].homogeneous()).head<2>();
-    if (!c.normalised.allFinite()) return Invalid(pose, "undistortion gave non-finite corners");
-    bearings.push_back(c.normalised.homogeneous().normalized());
-    points.push_back(c.in_world);
+    if (!c.normalised.allFinite()) return Fail(why, "undistortion gave non-finite corners");
+    bearings->push_back(c.normalised.homogeneous().normalized());
+    points->push_back(c.in_world);
   }
   const int sample_size = options.method == AbsolutePoseMethod::kEPnP ? 6 : 3;
-  if (static_cast<int>(corners.size()) < std::max(sample_size, 4)) {
-    return Invalid(pose, StrCat(corners.size(), " corners, too few for the absolute-pose solver"));
+  if (static_cast<int>(corners->size()) < std::max(sample_size, 4)) {
+    return Fail(why, StrCat(corners->size(), " corners, too few for the absolute-pose solver"));
   }
 
-  // 3. RANSAC (OpenGV: model = world_from_cam [R | t]; score 1 − cos of the bearing angle).
+  return true;
+}
+
+// The corners of the tags all four of whose corners `per_tag` counts.
+std::vector<int> CornersOfCompleteTags(const std::vector<Corner>& corners, const std::vector<int>& per_tag) {
+  std::vector<int> used;  // corner indices
+  for (size_t i = 0; i < corners.size(); ++i) {
+    if (per_tag[corners[i].tag] == 4) used.push_back(static_cast<int>(i));
+  }
+  return used;
+}
+
+// 3. RANSAC (OpenGV: model = world_from_cam [R | t]; score 1 − cos of the bearing angle), then
+// 4. the tags whose four corners are all inliers.
+bool RansacPose(const std::vector<Corner>& corners, const opengv::bearingVectors_t& bearings,
+                const opengv::points_t& points, int num_tags, const Eigen::Matrix3d& K,
+                const BoardPoseOptions& options, Eigen::Quaterniond* q, Eigen::Vector3d* t,
+                std::vector<int>* used, std::string* why) {
   opengv::absolute_pose::CentralAbsoluteAdapter adapter(bearings, points);
   using Problem = opengv::sac_problems::absolute_pose::AbsolutePoseSacProblem;
   auto sac_problem = std::make_shared<Problem>(
@@ -316,83 +336,81 @@ BoardPose EstimateBoardPose(const std::vector<AprilTagDetection>& detections,
   ransac.max_iterations_ = options.ransac_max_iterations;
   ransac.probability_ = options.ransac_probability;
   if (!ransac.computeModel(0) || ransac.inliers_.empty()) {
-    return Invalid(pose, "RANSAC found no absolute pose");
+    return Fail(why, "RANSAC found no absolute pose");
   }
   const opengv::transformation_t world_from_cam = ransac.model_coefficients_;
-  if (!world_from_cam.allFinite()) return Invalid(pose, "RANSAC gave a non-finite pose");
+  if (!world_from_cam.allFinite()) return Fail(why, "RANSAC gave a non-finite pose");
   const Eigen::Matrix3d R0 = world_from_cam.leftCols<3>().transpose();
-  const Eigen::Vector3d t0 = -R0 * world_from_cam.col(3);
+  *t = -R0 * world_from_cam.col(3);
+  *q = Eigen::Quaterniond(R0);
+  q->normalize();
 
   // 4. Tags whose four corners are all inliers.
-  std::vector<int> inlier_corners_per_tag(tags.size(), 0);
+  std::vector<int> inlier_corners_per_tag(num_tags, 0);
   for (const int i : ransac.inliers_) ++inlier_corners_per_tag[corners[i].tag];
-  auto used_corners = [&](const std::vector<int>& per_tag) {
-    std::vector<int> used;  // corner indices
-    for (size_t i = 0; i < corners.size(); ++i) {
-      if (per_tag[corners[i].tag] == 4) used.push_back(static_cast<int>(i));
-    }
-    return used;
-  };
-  std::vector<int> used = used_corners(inlier_corners_per_tag);
+  *used = CornersOfCompleteTags(corners, inlier_corners_per_tag);
 
-  // 5. Ceres refinement of all used corners, then the consensus is re-evaluated with the refined
-  // pose (a minimal sample of noisy corners can misjudge a good tag) and refined again, until the
-  // set of used tags no longer changes (at most 4 rounds).
-  Eigen::Quaterniond q(R0);
-  q.normalize();
-  Eigen::Vector3d t = t0;
-  std::string why;
+  return true;
+}
+
+// 5. Ceres refinement of all used corners, then the consensus re-evaluated with the refined pose
+// (a minimal sample of noisy corners can misjudge a good tag) and refined again, until the set of
+// used tags no longer changes (at most 4 rounds).
+bool RefineConsensus(const std::vector<Corner>& corners, int num_tags, const Eigen::Matrix3d& K,
+                     const BoardPoseOptions& options, std::vector<int>* used, Eigen::Quaterniond* q,
+                     Eigen::Vector3d* t, std::string* why) {
   for (int round = 0; round < 4; ++round) {
-    if (static_cast<int>(used.size() / 4) < options.min_tags) {
-      return Invalid(pose, StrCat(used.size() / 4, " tags consistent with one pose, min_tags is ",
+    if (static_cast<int>(used->size() / 4) < options.min_tags) {
+      return Fail(why, StrCat(used->size() / 4, " tags consistent with one pose, min_tags is ",
                                   options.min_tags));
     }
-    if (!Refine(corners, used, K, options, &q, &t, &why)) {
-      return Invalid(pose, "refinement failed: " + why);
+    std::string refine_why;
+    if (!Refine(corners, *used, K, options, q, t, &refine_why)) {
+      return Fail(why, "refinement failed: " + refine_why);
     }
     // Re-evaluate every candidate corner against the refined pose.
-    const Eigen::Matrix3d R = q.toRotationMatrix();
-    std::vector<int> good_corners_per_tag(tags.size(), 0);
+    const Eigen::Matrix3d R = q->toRotationMatrix();
+    std::vector<int> good_corners_per_tag(num_tags, 0);
     for (const Corner& c : corners) {
       double depth = 0;
-      const Eigen::Vector2d u = Project(K, R, t, c.in_world, &depth);
+      const Eigen::Vector2d u = Project(K, R, *t, c.in_world, &depth);
       if (depth > 1e-9 && (u - c.undistorted_px).norm() <= options.ransac_threshold_px) {
         ++good_corners_per_tag[c.tag];
       }
     }
-    std::vector<int> next = used_corners(good_corners_per_tag);
-    if (next == used) break;
-    used = std::move(next);
+    std::vector<int> next = CornersOfCompleteTags(corners, good_corners_per_tag);
+    if (next == *used) break;
+    *used = std::move(next);
   }
-  const int used_tags = static_cast<int>(used.size() / 4);
+  const int used_tags = static_cast<int>(used->size() / 4);
   if (used_tags < options.min_tags) {
-    return Invalid(pose, StrCat(used_tags, " tags consistent with one pose, min_tags is ",
+    return Fail(why, StrCat(used_tags, " tags consistent with one pose, min_tags is ",
                                 options.min_tags));
   }
 
-  pose.num_tags = used_tags;
-  pose.num_corners = static_cast<int>(used.size());
-  for (size_t k = 0; k < used.size(); k += 4) {
-    pose.tag_ids.push_back(tags[corners[used[k]].tag]->id);
-  }
+  return true;
+}
 
-  // 6. Planar two-fold ambiguity: refine the mirror solution and compare.
+// 6. Planar two-fold ambiguity: the mirror solution refined and compared.
+bool ResolvePlanarAmbiguity(const std::vector<Corner>& corners, const std::vector<int>& used,
+                            const Eigen::Matrix3d& K, const BoardPoseOptions& options, int used_tags,
+                            BoardPose* pose, Eigen::Quaterniond* q, Eigen::Vector3d* t, std::string* why) {
   Eigen::Vector3d normal_in_world, centroid_in_world;
   if (PlaneNormal(corners, used, options.coplanar_tolerance, &normal_in_world,
                   &centroid_in_world)) {
-    pose.planar = true;
-    const Eigen::Matrix3d R = q.toRotationMatrix();
+    pose->planar = true;
+    const Eigen::Matrix3d R = q->toRotationMatrix();
     const Eigen::Vector3d n = R * normal_in_world;
-    const Eigen::Vector3d c = R * centroid_in_world + t;
+    const Eigen::Vector3d c = R * centroid_in_world + *t;
     const Eigen::Vector3d v = c.normalized();
     const Eigen::Vector3d n_mirror = 2.0 * n.dot(v) * v - n;
     const Eigen::Quaterniond flip = Eigen::Quaterniond::FromTwoVectors(n, n_mirror);
     // x' = flip (x − c) + c for every point x of the plane in the camera frame.
-    Eigen::Quaterniond q_mirror = (flip * q).normalized();
-    Eigen::Vector3d t_mirror = flip * (t - c) + c;
+    Eigen::Quaterniond q_mirror = (flip * *q).normalized();
+    Eigen::Vector3d t_mirror = flip * (*t - c) + c;
     double rms = 0, worst = 0, rms_start = 0, rms_mirror = 0, worst_mirror = 0;
-    const bool ok = Reprojection(corners, used, K, R, t, &rms, &worst);
-    const double start_angle_deg = q.angularDistance(q_mirror) * 180.0 / M_PI;
+    const bool ok = Reprojection(corners, used, K, R, *t, &rms, &worst);
+    const double start_angle_deg = q->angularDistance(q_mirror) * 180.0 / M_PI;
     const bool start_ok = ok && Reprojection(corners, used, K, q_mirror.toRotationMatrix(),
                                              t_mirror, &rms_start, &worst_mirror);
     std::string mirror_why;
@@ -400,21 +418,21 @@ BoardPose EstimateBoardPose(const std::vector<AprilTagDetection>& detections,
         Refine(corners, used, K, options, &q_mirror, &t_mirror, &mirror_why) &&
         Reprojection(corners, used, K, q_mirror.toRotationMatrix(), t_mirror, &rms_mirror,
                      &worst_mirror)) {
-      pose.mirror_rms_px = rms_mirror;
-      pose.mirror_angle_deg = q.angularDistance(q_mirror) * 180.0 / M_PI;
+      pose->mirror_rms_px = rms_mirror;
+      pose->mirror_angle_deg = q->angularDistance(q_mirror) * 180.0 / M_PI;
       // Refined back onto the same pose: the cost is flat along the flip, so the unrefined
       // mirror start is the alternative to judge (it fits about as well when the flip is
       // undetermined, far worse when the pose is well conditioned).
-      if (!(pose.mirror_angle_deg > options.ambiguity_same_pose_deg)) {
-        pose.mirror_rms_px = rms_mirror = rms_start;
-        pose.mirror_angle_deg = start_angle_deg;
-        q_mirror = q;  // never swap to it
-        t_mirror = t;
+      if (!(pose->mirror_angle_deg > options.ambiguity_same_pose_deg)) {
+        pose->mirror_rms_px = rms_mirror = rms_start;
+        pose->mirror_angle_deg = start_angle_deg;
+        q_mirror = *q;  // never swap to it
+        t_mirror = *t;
       }
       const double better = std::min(rms, rms_mirror), worse = std::max(rms, rms_mirror);
       if (!(worse >= options.ambiguity_rms_ratio * better)) {
-        return Invalid(pose, StrCat("ambiguous planar pose: ", used_tags,
-                                    " coplanar tags fit two poses ", pose.mirror_angle_deg,
+        return Fail(why, StrCat("ambiguous planar pose: ", used_tags,
+                                    " coplanar tags fit two poses ", pose->mirror_angle_deg,
                                     " deg apart with RMS ", rms, " px and ", rms_mirror,
                                     " px (ratio ", worse / std::max(better, 1e-300),
                                     " < ambiguity_rms_ratio ", options.ambiguity_rms_ratio, ")"));
@@ -422,48 +440,58 @@ BoardPose EstimateBoardPose(const std::vector<AprilTagDetection>& detections,
       if (rms_mirror < rms) {
         // The mirror is clearly better: RANSAC started in its basin. Swap, keeping the
         // other's RMS as the mirror's.
-        pose.mirror_rms_px = rms;
-        q = q_mirror;
-        t = t_mirror;
+        pose->mirror_rms_px = rms;
+        *q = q_mirror;
+        *t = t_mirror;
       }
     }
   }
-  const Eigen::Matrix3d R = q.toRotationMatrix();
+  return true;
+}
 
-  // 7. Checks on the refined pose.
+// 7. Checks on the refined pose.
+bool CheckRefinedPose(const std::vector<Corner>& corners, const std::vector<int>& used,
+                      const Eigen::Matrix3d& K, const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                      const BoardPoseOptions& options, BoardPose* pose, std::string* why) {
   double sum_squared = 0, worst = 0;
   for (const int i : used) {
     double depth = 0;
     const Eigen::Vector2d u = Project(K, R, t, corners[i].in_world, &depth);
-    if (!(depth > 1e-9)) return Invalid(pose, "a used corner is behind the camera");
+    if (!(depth > 1e-9)) return Fail(why, "a used corner is behind the camera");
     const double error = (u - corners[i].undistorted_px).norm();
     sum_squared += error * error;
     worst = std::max(worst, error);
   }
-  pose.rms_reprojection_px = std::sqrt(sum_squared / static_cast<double>(used.size()));
-  if (!(pose.rms_reprojection_px <= options.max_rms_px)) {
-    return Invalid(pose, StrCat("RMS reprojection ", pose.rms_reprojection_px, " px > max_rms_px ",
+  pose->rms_reprojection_px = std::sqrt(sum_squared / static_cast<double>(used.size()));
+  if (!(pose->rms_reprojection_px <= options.max_rms_px)) {
+    return Fail(why, StrCat("RMS reprojection ", pose->rms_reprojection_px, " px > max_rms_px ",
                                 options.max_rms_px));
   }
   if (!(worst <= options.ransac_threshold_px)) {
-    return Invalid(pose, StrCat("a corner reprojects ", worst, " px off after refinement"));
+    return Fail(why, StrCat("a corner reprojects ", worst, " px off after refinement"));
   }
 
-  // 8. Conditioning: first-order covariance of (rotation, camera centre).
+  return true;
+}
+
+// 8. Conditioning: first-order covariance of (rotation, camera centre).
+bool CheckConditioning(const std::vector<Corner>& corners, const std::vector<int>& used,
+                       const Eigen::Matrix3d& K, const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                       const BoardPoseOptions& options, int used_tags, BoardPose* pose, std::string* why) {
   double ssr = 0;
   const Eigen::Matrix<double, 6, 6> information = PoseInformation(corners, used, K, R, t, &ssr);
   const int dof = 2 * static_cast<int>(used.size()) - 6;
-  pose.noise_sigma_px = std::max(options.corner_sigma_px,
+  pose->noise_sigma_px = std::max(options.corner_sigma_px,
                                  dof > 0 ? std::sqrt(ssr / dof) : options.corner_sigma_px);
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eigen(information);
   const double largest = eigen.eigenvalues().maxCoeff();
   if (eigen.info() != Eigen::Success || !(eigen.eigenvalues().minCoeff() > 1e-12 * largest)) {
-    pose.position_std_m = pose.rotation_std_deg = std::numeric_limits<double>::infinity();
-    return Invalid(pose, StrCat("poorly conditioned: the corners do not determine the pose "
+    pose->position_std_m = pose->rotation_std_deg = std::numeric_limits<double>::infinity();
+    return Fail(why, StrCat("poorly conditioned: the corners do not determine the pose "
                                 "(JᵀJ singular, ", used_tags, " tags)"));
   }
-  const double variance = pose.noise_sigma_px * pose.noise_sigma_px;
-  pose.covariance = variance * eigen.eigenvectors() *
+  const double variance = pose->noise_sigma_px * pose->noise_sigma_px;
+  pose->covariance = variance * eigen.eigenvectors() *
                     eigen.eigenvalues().cwiseInverse().asDiagonal() *
                     eigen.eigenvectors().transpose();
   const auto worst_axis_std = [](const Eigen::Matrix3d& block) {
@@ -472,18 +500,62 @@ BoardPose EstimateBoardPose(const std::vector<AprilTagDetection>& detections,
                                        .eigenvalues()
                                        .maxCoeff()));
   };
-  pose.rotation_std_deg = worst_axis_std(pose.covariance.topLeftCorner<3, 3>()) * 180.0 / M_PI;
-  pose.position_std_m = worst_axis_std(pose.covariance.bottomRightCorner<3, 3>());
-  if (!(pose.position_std_m <= options.max_position_std_m) ||
-      !(pose.rotation_std_deg <= options.max_rotation_std_deg)) {
-    return Invalid(pose, StrCat("poorly conditioned: predicted 1-sigma camera centre ",
-                                pose.position_std_m * 100.0, " cm (max_position_std_m ",
+  pose->rotation_std_deg = worst_axis_std(pose->covariance.topLeftCorner<3, 3>()) * 180.0 / M_PI;
+  pose->position_std_m = worst_axis_std(pose->covariance.bottomRightCorner<3, 3>());
+  if (!(pose->position_std_m <= options.max_position_std_m) ||
+      !(pose->rotation_std_deg <= options.max_rotation_std_deg)) {
+    return Fail(why, StrCat("poorly conditioned: predicted 1-sigma camera centre ",
+                                pose->position_std_m * 100.0, " cm (max_position_std_m ",
                                 options.max_position_std_m * 100.0, " cm), rotation ",
-                                pose.rotation_std_deg, " deg (max_rotation_std_deg ",
+                                pose->rotation_std_deg, " deg (max_rotation_std_deg ",
                                 options.max_rotation_std_deg, ") from ", used_tags, " tags, ",
-                                pose.noise_sigma_px, " px corner noise"));
+                                pose->noise_sigma_px, " px corner noise"));
   }
 
+  return true;
+}
+
+}  // namespace
+
+BoardPose EstimateBoardPose(const std::vector<AprilTagDetection>& detections,
+                            const BoardLayout& layout, const Eigen::Matrix3d& camera_matrix,
+                            const Eigen::VectorXd& distortion, const BoardPoseOptions& options) {
+  std::string problem;
+  VIPCAP_CHECK(options.Check(&problem), "BoardPoseOptions: ", problem);
+  CheckCamera(camera_matrix, distortion);
+  const Eigen::Matrix3d& K = camera_matrix;
+  BoardPose pose;
+  const std::vector<const AprilTagDetection*> tags = CandidateTags(detections, layout, options);
+  if (static_cast<int>(tags.size()) < options.min_tags) {
+    return Invalid(pose, StrCat(tags.size(), " usable board tags, min_tags is ", options.min_tags));
+  }
+  std::vector<Corner> corners;
+  opengv::bearingVectors_t bearings;
+  opengv::points_t points;
+  std::vector<int> used;
+  Eigen::Quaterniond q;
+  Eigen::Vector3d t;
+  std::string why;
+  const int num_tags = static_cast<int>(tags.size());
+  if (!UndistortCorners(tags, layout, K, distortion, options, &corners, &bearings, &points, &why) ||
+      !RansacPose(corners, bearings, points, num_tags, K, options, &q, &t, &used, &why) ||
+      !RefineConsensus(corners, num_tags, K, options, &used, &q, &t, &why)) {
+    return Invalid(pose, why);
+  }
+  const int used_tags = static_cast<int>(used.size() / 4);
+  pose.num_tags = used_tags;
+  pose.num_corners = static_cast<int>(used.size());
+  for (size_t k = 0; k < used.size(); k += 4) {
+    pose.tag_ids.push_back(tags[corners[used[k]].tag]->id);
+  }
+  if (!ResolvePlanarAmbiguity(corners, used, K, options, used_tags, &pose, &q, &t, &why)) {
+    return Invalid(pose, why);
+  }
+  const Eigen::Matrix3d R = q.toRotationMatrix();
+  if (!CheckRefinedPose(corners, used, K, R, t, options, &pose, &why) ||
+      !CheckConditioning(corners, used, K, R, t, options, used_tags, &pose, &why)) {
+    return Invalid(pose, why);
+  }
   pose.cam_from_world.topLeftCorner<3, 3>() = R;
   pose.cam_from_world.topRightCorner<3, 1>() = t;
   pose.valid = true;
