@@ -170,119 +170,103 @@ bool DltPose(const std::vector<Eigen::Vector3d>& points,
   return rotation->allFinite() && translation->allFinite();
 }
 
-CameraAlignment AlignCameraToBodies(const std::vector<AlignmentObservation>& observations,
-                                    int num_persons,
-                                    const std::vector<Eigen::Matrix4d>& cam_from_traj,
-                                    const std::vector<bool>& valid, const Eigen::Matrix3d& K,
-                                    const Eigen::Matrix<double, 5, 1>& dist,
-                                    bool estimate_rotation, bool estimate_scale,
-                                    double video_rate_hz, const CameraAlignmentOptions& options) {
-  std::string problem;
-  VIPCAP_CHECK(options.Check(&problem), "CameraAlignmentOptions: ", problem);
-  VIPCAP_CHECK(cam_from_traj.size() == valid.size(), "cam_from_traj and valid differ in size");
-  VIPCAP_CHECK(num_persons >= 1 && video_rate_hz > 0.0, "bad persons / rate");
-  const int num_frames = static_cast<int>(cam_from_traj.size());
-  CameraAlignment out;
-  out.person_offset.assign(num_persons, {});
-  out.person_observations.assign(num_persons, 0);
+namespace {
 
-  // Usable observations: a valid camera and enough confident joints.
-  struct Usable {
-    const AlignmentObservation* obs;
-    Correspondences c;
-  };
-  std::vector<Usable> usable;
-  for (const AlignmentObservation& obs : observations) {
-    VIPCAP_CHECK(obs.person >= 0 && obs.person < num_persons, "observation person ", obs.person);
-    if (obs.video_frame < 0 || obs.video_frame >= num_frames || !valid[obs.video_frame]) continue;
-    Correspondences c = Collect(obs, K, dist, options.min_confidence);
-    if (static_cast<int>(c.points.size()) < options.min_joints) continue;
-    usable.push_back({&obs, std::move(c)});
-  }
-  if (usable.empty()) {
-    out.reason = StrCat("no frame with a valid camera and a detection with ≥ ", options.min_joints,
-                        " confident joints");
-    return out;
-  }
-  auto rot_c = [&](int f) { return Eigen::Matrix3d(cam_from_traj[f].topLeftCorner<3, 3>()); };
-  auto trans_c = [&](int f) { return Eigen::Vector3d(cam_from_traj[f].topRightCorner<3, 1>()); };
+Eigen::Matrix3d CamRotation(const Eigen::Matrix4d& cam_from_traj) { return cam_from_traj.topLeftCorner<3, 3>(); }
+Eigen::Vector3d CamTranslation(const Eigen::Matrix4d& cam_from_traj) { return cam_from_traj.topRightCorner<3, 1>(); }
 
-  // 1. Rotation traj_from_world.
-  Eigen::Matrix3d ra = Eigen::Matrix3d::Identity();
-  if (estimate_rotation) {
-    std::vector<Eigen::Matrix3d> candidates;
-    const int n = static_cast<int>(usable.size());
-    const int samples = std::min(n, options.max_frames);
-    for (int k = 0; k < samples; ++k) {
-      const Usable& u = usable[static_cast<size_t>(static_cast<long>(k) * n / samples)];
-      Eigen::Matrix3d r;
-      Eigen::Vector3d t;
-      if (!DltPose(u.c.points, u.c.normalised, u.c.weights, &r, &t)) continue;
-      candidates.push_back(rot_c(u.obs->video_frame).transpose() * r);
-    }
-    out.rotation_candidates = static_cast<int>(candidates.size());
-    if (candidates.empty()) {
-      out.reason = "no detection gave a DLT pose (too few or coplanar confident joints)";
-      return out;
-    }
-    int best = 0, best_count = -1;
-    for (size_t i = 0; i < candidates.size(); ++i) {
-      int count = 0;
-      for (const auto& other : candidates) {
-        if (AngleDeg(candidates[i], other) <= options.rotation_inlier_deg) ++count;
-      }
-      if (count > best_count) best = static_cast<int>(i), best_count = count;
-    }
-    Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
-    std::vector<const Eigen::Matrix3d*> inliers;
+// One detection's root (pelvis) position in the camera, in the terms of the offsets' fit.
+struct RootInCameraObservation {
+  int person, frame;
+  Eigen::Vector3d lhs_c0;   // R_a c_0^SIP
+  Eigen::Vector3d camera;   // R_cᵀ t_c (the λ column)
+  Eigen::Vector3d rhs;      // R_cᵀ p_cam
+  Eigen::Vector3d c0;       // c_0^SIP
+};
+
+// A detection with a valid camera and enough confident joints, and its correspondences.
+struct UsableObservation {
+  const AlignmentObservation* obs;
+  Correspondences c;
+};
+
+// 1. The rotation traj_from_world: a DLT camera per sampled detection gives a candidate; the
+// chordal mean of the largest consensus. False (out->reason said) where the detections disagree.
+bool ConsensusRotation(const std::vector<UsableObservation>& usable,
+                       const std::vector<Eigen::Matrix4d>& cam_from_traj,
+                       const CameraAlignmentOptions& options, Eigen::Matrix3d* ra, CameraAlignment* out) {
+  std::vector<Eigen::Matrix3d> candidates;
+  const int n = static_cast<int>(usable.size());
+  const int samples = std::min(n, options.max_frames);
+  for (int k = 0; k < samples; ++k) {
+    const UsableObservation& u = usable[static_cast<size_t>(static_cast<long>(k) * n / samples)];
+    Eigen::Matrix3d r;
+    Eigen::Vector3d t;
+    if (!DltPose(u.c.points, u.c.normalised, u.c.weights, &r, &t)) continue;
+    candidates.push_back(CamRotation(cam_from_traj[u.obs->video_frame]).transpose() * r);
+  }
+  out->rotation_candidates = static_cast<int>(candidates.size());
+  if (candidates.empty()) {
+    out->reason = "no detection gave a DLT pose (too few or coplanar confident joints)";
+    return false;
+  }
+  int best = 0, best_count = -1;
+  for (size_t i = 0; i < candidates.size(); ++i) {
+    int count = 0;
     for (const auto& other : candidates) {
-      if (AngleDeg(candidates[best], other) <= options.rotation_inlier_deg) {
-        sum += other;
-        inliers.push_back(&other);
-      }
+      if (AngleDeg(candidates[i], other) <= options.rotation_inlier_deg) ++count;
     }
-    ra = ProjectToSO3(sum);
-    out.rotation_inliers = static_cast<int>(inliers.size());
-    double spread = 0.0;
-    for (const auto* r : inliers) spread += std::pow(AngleDeg(*r, ra), 2);
-    out.rotation_spread_deg = std::sqrt(spread / inliers.size());
-    if (out.rotation_inliers < std::max(2, out.rotation_candidates / 3)) {
-      out.reason = StrCat("the detections do not agree on the camera's orientation (",
-                          out.rotation_inliers, " of ", out.rotation_candidates,
-                          " candidates within ", options.rotation_inlier_deg, " deg)");
-      return out;
+    if (count > best_count) best = static_cast<int>(i), best_count = count;
+  }
+  Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
+  std::vector<const Eigen::Matrix3d*> inliers;
+  for (const auto& other : candidates) {
+    if (AngleDeg(candidates[best], other) <= options.rotation_inlier_deg) {
+      sum += other;
+      inliers.push_back(&other);
     }
   }
+  *ra = ProjectToSO3(sum);
+  out->rotation_inliers = static_cast<int>(inliers.size());
+  double spread = 0.0;
+  for (const auto* r : inliers) spread += std::pow(AngleDeg(*r, *ra), 2);
+  out->rotation_spread_deg = std::sqrt(spread / inliers.size());
+  if (out->rotation_inliers < std::max(2, out->rotation_candidates / 3)) {
+    out->reason = StrCat("the detections do not agree on the camera's orientation (",
+                        out->rotation_inliers, " of ", out->rotation_candidates,
+                        " candidates within ", options.rotation_inlier_deg, " deg)");
+    return false;
+  }
+  return true;
+}
 
-  // 2. Root positions in the camera.
-  struct Root {
-    int person, frame;
-    Eigen::Vector3d lhs_c0;   // R_a c_0^SIP
-    Eigen::Vector3d camera;   // R_cᵀ t_c (the λ column)
-    Eigen::Vector3d rhs;      // R_cᵀ p_cam
-    Eigen::Vector3d c0;       // c_0^SIP
-  };
-  std::vector<Root> roots;
-  for (const Usable& u : usable) {
+// 2. Each usable detection's root position in the camera (those in front of it); counts them
+// per person into out->person_observations.
+std::vector<RootInCameraObservation> RootPositions(const std::vector<UsableObservation>& usable,
+                                                   const std::vector<Eigen::Matrix4d>& cam_from_traj,
+                                                   const Eigen::Matrix3d& ra, CameraAlignment* out) {
+  std::vector<RootInCameraObservation> roots;
+  for (const UsableObservation& u : usable) {
     const int f = u.obs->video_frame;
     Eigen::Vector3d p;
-    if (!RootInCamera(u.c, rot_c(f) * ra, &p)) continue;
-    Root r;
+    if (!RootInCamera(u.c, CamRotation(cam_from_traj[f]) * ra, &p)) continue;
+    RootInCameraObservation r;
     r.person = u.obs->person;
     r.frame = f;
     r.c0 = u.obs->joints_in_world.row(0).transpose();
     r.lhs_c0 = ra * r.c0;
-    r.camera = rot_c(f).transpose() * trans_c(f);
-    r.rhs = rot_c(f).transpose() * p;
+    r.camera = CamRotation(cam_from_traj[f]).transpose() * CamTranslation(cam_from_traj[f]);
+    r.rhs = CamRotation(cam_from_traj[f]).transpose() * p;
     roots.push_back(r);
-    ++out.person_observations[u.obs->person];
+    ++out->person_observations[u.obs->person];
   }
-  if (roots.empty()) {
-    out.reason = "no detection gave a body position in front of the camera";
-    return out;
-  }
+  return roots;
+}
 
-  // 3. λ = 1/s and the constant offsets, by Huber-reweighted least squares.
+// 3. λ = 1/s and the constant offsets, by Huber-reweighted least squares; out->traj_from_world.
+bool FitScale(const std::vector<RootInCameraObservation>& roots, const Eigen::Matrix3d& ra, int num_persons,
+              bool estimate_scale, const CameraAlignmentOptions& options, double* lambda_out,
+              CameraAlignment* out) {
   const int unknowns = 3 * num_persons + (estimate_scale ? 1 : 0);
   Eigen::VectorXd x = Eigen::VectorXd::Zero(unknowns);
   std::vector<double> w(roots.size(), 1.0);
@@ -291,7 +275,7 @@ CameraAlignment AlignCameraToBodies(const std::vector<AlignmentObservation>& obs
     Eigen::MatrixXd ata = Eigen::MatrixXd::Zero(unknowns, unknowns);
     Eigen::VectorXd atb = Eigen::VectorXd::Zero(unknowns);
     for (size_t i = 0; i < roots.size(); ++i) {
-      const Root& r = roots[i];
+      const RootInCameraObservation& r = roots[i];
       Eigen::MatrixXd a = Eigen::MatrixXd::Zero(3, unknowns);
       a.block<3, 3>(0, 3 * r.person) = ra;
       Eigen::Vector3d b = r.rhs - r.lhs_c0;
@@ -301,45 +285,53 @@ CameraAlignment AlignCameraToBodies(const std::vector<AlignmentObservation>& obs
       atb += w[i] * a.transpose() * b;
     }
     for (int p = 0; p < num_persons; ++p) {
-      if (out.person_observations[p] == 0) ata.block<3, 3>(3 * p, 3 * p) += Eigen::Matrix3d::Identity();
+      if (out->person_observations[p] == 0) ata.block<3, 3>(3 * p, 3 * p) += Eigen::Matrix3d::Identity();
     }
     Eigen::JacobiSVD<Eigen::MatrixXd> svd(ata);
     const auto& sv = svd.singularValues();
     if (!(sv[unknowns - 1] > 1e-9 * sv[0])) {
-      out.reason = "scale and offsets are not determined (the camera centre barely moves relative "
+      out->reason = "scale and offsets are not determined (the camera centre barely moves relative "
                    "to the wearers: a static camera cannot fix a non-metric trajectory's scale)";
-      return out;
+      return false;
     }
     x = ata.ldlt().solve(atb);
     lambda = estimate_scale ? x[unknowns - 1] : 1.0;
     double sum2 = 0.0;
     for (size_t i = 0; i < roots.size(); ++i) {
-      const Root& r = roots[i];
+      const RootInCameraObservation& r = roots[i];
       const Eigen::Vector3d e = ra * x.segment<3>(3 * r.person) + lambda * r.camera - (r.rhs - r.lhs_c0);
       const double norm = e.norm();
       w[i] = norm <= options.huber_m ? 1.0 : options.huber_m / norm;
       sum2 += norm * norm;
     }
-    out.position_rms_m = std::sqrt(sum2 / roots.size());
+    out->position_rms_m = std::sqrt(sum2 / roots.size());
   }
   if (!(lambda > 0.0) || !std::isfinite(lambda)) {
-    out.reason = StrCat("the fitted scale is not positive (1/s = ", lambda, ")");
-    return out;
+    out->reason = StrCat("the fitted scale is not positive (1/s = ", lambda, ")");
+    return false;
   }
-  out.traj_from_world.scale = 1.0 / lambda;
-  out.traj_from_world.rotation = ra;
-  out.traj_from_world.translation.setZero();
+  out->traj_from_world.scale = 1.0 / lambda;
+  out->traj_from_world.rotation = ra;
+  out->traj_from_world.translation.setZero();
 
-  // 4. Per-frame offsets, smoothed and interpolated.
+  *lambda_out = lambda;
+  return true;
+}
+
+// 4. Per-frame offsets per person: a windowed component-wise median, gaps interpolated, ends
+// held, then a moving mean over the same window.
+void SmoothedOffsets(const std::vector<RootInCameraObservation>& roots, const Eigen::Matrix3d& ra,
+                     double lambda, int num_persons, int num_frames, double video_rate_hz,
+                     const CameraAlignmentOptions& options, CameraAlignment* out) {
   const int half = static_cast<int>(std::round(options.smooth_window_s * video_rate_hz));
   for (int p = 0; p < num_persons; ++p) {
     std::vector<std::vector<Eigen::Vector3d>> at(num_frames);
-    for (const Root& r : roots) {
+    for (const RootInCameraObservation& r : roots) {
       if (r.person != p) continue;
       at[r.frame].push_back(ra.transpose() * (r.rhs - lambda * r.camera) - r.c0);
     }
-    std::vector<Eigen::Vector3d>& off = out.person_offset[p];
-    if (out.person_observations[p] == 0) {
+    std::vector<Eigen::Vector3d>& off = out->person_offset[p];
+    if (out->person_observations[p] == 0) {
       off.assign(num_frames, Eigen::Vector3d::Zero());
       continue;
     }
@@ -387,6 +379,50 @@ CameraAlignment AlignCameraToBodies(const std::vector<AlignmentObservation>& obs
       off = std::move(mean);
     }
   }
+}
+
+}  // namespace
+
+CameraAlignment AlignCameraToBodies(const std::vector<AlignmentObservation>& observations,
+                                    int num_persons,
+                                    const std::vector<Eigen::Matrix4d>& cam_from_traj,
+                                    const std::vector<bool>& valid, const Eigen::Matrix3d& K,
+                                    const Eigen::Matrix<double, 5, 1>& dist,
+                                    bool estimate_rotation, bool estimate_scale,
+                                    double video_rate_hz, const CameraAlignmentOptions& options) {
+  std::string problem;
+  VIPCAP_CHECK(options.Check(&problem), "CameraAlignmentOptions: ", problem);
+  VIPCAP_CHECK(cam_from_traj.size() == valid.size(), "cam_from_traj and valid differ in size");
+  VIPCAP_CHECK(num_persons >= 1 && video_rate_hz > 0.0, "bad persons / rate");
+  const int num_frames = static_cast<int>(cam_from_traj.size());
+  CameraAlignment out;
+  out.person_offset.assign(num_persons, {});
+  out.person_observations.assign(num_persons, 0);
+
+  // Usable observations: a valid camera and enough confident joints.
+  std::vector<UsableObservation> usable;
+  for (const AlignmentObservation& obs : observations) {
+    VIPCAP_CHECK(obs.person >= 0 && obs.person < num_persons, "observation person ", obs.person);
+    if (obs.video_frame < 0 || obs.video_frame >= num_frames || !valid[obs.video_frame]) continue;
+    Correspondences c = Collect(obs, K, dist, options.min_confidence);
+    if (static_cast<int>(c.points.size()) < options.min_joints) continue;
+    usable.push_back({&obs, std::move(c)});
+  }
+  if (usable.empty()) {
+    out.reason = StrCat("no frame with a valid camera and a detection with ≥ ", options.min_joints,
+                        " confident joints");
+    return out;
+  }
+  Eigen::Matrix3d ra = Eigen::Matrix3d::Identity();
+  if (estimate_rotation && !ConsensusRotation(usable, cam_from_traj, options, &ra, &out)) return out;
+  const std::vector<RootInCameraObservation> roots = RootPositions(usable, cam_from_traj, ra, &out);
+  if (roots.empty()) {
+    out.reason = "no detection gave a body position in front of the camera";
+    return out;
+  }
+  double lambda = 1.0;
+  if (!FitScale(roots, ra, num_persons, estimate_scale, options, &lambda, &out)) return out;
+  SmoothedOffsets(roots, ra, lambda, num_persons, num_frames, video_rate_hz, options, &out);
   out.ok = true;
   return out;
 }
