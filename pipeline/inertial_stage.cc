@@ -144,49 +144,46 @@ int FindCapturePerson(const Capture& capture, const std::string& person_id) {
   throw InputError(capture.ManifestPath(), "no person '", person_id, "' (persons: ", ids, ")");
 }
 
-InertialStageOutput RunInertialStage(const Capture& capture, const std::string& person_id,
-                                     const InertialStageOptions& options, bool quiet,
-                                     const BodySequence* given_state) {
-  std::string why;
-  if (!options.Check(&why)) throw Error(StrCat("inertial stage options: ", why));
-  if (capture.video && capture.estimate_video_time_offset) {
-    throw InputError(capture.ManifestPath(), "video_time_offset_s is \"estimate\": only `vipcap run` "
-                     "estimates it; give the offset in seconds for this command");
-  }
-  const int p = FindCapturePerson(capture, person_id);
-  const CapturePerson& person = capture.persons[p];
-  InertialStageOutput out;
-  out.person = person.id;
-  out.rate_hz = options.rate_hz;
+namespace {
 
-  // Body model and the tracking sensors.
+// The person's body model and tracking sensors (out->sensors: their names, manifest order).
+std::shared_ptr<const BodyModel> TrackingSensors(const Capture& capture, int p,
+                                                 std::vector<BodySensor>* body_sensors,
+                                                 std::vector<CalibrationSensor>* calib_sensors,
+                                                 InertialStageOutput* out) {
+  const CapturePerson& person = capture.persons[p];
   const std::string model_spec =
       person.body_model == "builtin" ? person.body_model : capture.Resolve(person.body_model);
   std::shared_ptr<const BodyModel> model = LoadBodyModel(model_spec);
   CheckCaptureBodyModel(capture, p, *model);
-  std::vector<BodySensor> body_sensors;
-  std::vector<CalibrationSensor> calib_sensors;
   for (const CaptureSensor& s : person.sensors) {
     if (s.role != SensorRole::kTracking) continue;
     BodySensor b;
     b.name = s.name;
     b.bone = s.bone_joint;
     b.vertex = s.site_vertex >= 0 ? s.site_vertex : model->Landmark(s.site);
-    body_sensors.push_back(b);
-    calib_sensors.push_back({s.name, s.bone_joint});
-    out.sensors.push_back(s.name);
+    body_sensors->push_back(b);
+    calib_sensors->push_back({s.name, s.bone_joint});
+    out->sensors.push_back(s.name);
   }
-  if (body_sensors.empty()) {
+  if (body_sensors->empty()) {
     throw InputError(capture.ManifestPath(), "person '", person.id,
                      "' has no sensor with role tracking");
   }
 
-  // IMU: the tracking sensors, on one clock.
+  return model;
+}
+
+// The tracking sensors' IMU data resampled onto one clock from their first sample (t0 and the
+// masked count into *out).
+ImuRecording ReadTrackingImu(const Capture& capture, int p, const InertialStageOptions& options, bool quiet,
+                             InertialStageOutput* out) {
+  const CapturePerson& person = capture.persons[p];
   Progress::Message(kStage, StrCat("person '", person.id, "': reading ", person.imu), quiet);
   const ImuRecording raw = ReadCaptureImu(capture, p);
   std::vector<ImuSensorData> tracking;
   double t0 = std::numeric_limits<double>::infinity(), t1 = -t0;
-  for (const std::string& name : out.sensors) {
+  for (const std::string& name : out->sensors) {
     const ImuSensorData* d = raw.Find(name);
     if (d == nullptr || d->num_samples() == 0) {
       throw InputError(capture.Resolve(person.imu), "no samples for tracking sensor '", name, "'");
@@ -203,14 +200,20 @@ InertialStageOutput RunInertialStage(const Capture& capture, const std::string& 
     throw InputError(capture.Resolve(person.imu), "only ", M, " samples at ", options.rate_hz,
                      " Hz over [", t0, ", ", t1, "] s; SIP needs at least 3");
   }
-  out.first_frame_time_s = t0;
-  out.masked_samples = imu.num_invalid();
-  Progress::Message(kStage, StrCat(out.sensors.size(), " tracking sensors, ", M, " frames at ",
+  out->first_frame_time_s = t0;
+  out->masked_samples = imu.num_invalid();
+  Progress::Message(kStage, StrCat(out->sensors.size(), " tracking sensors, ", M, " frames at ",
                                    options.rate_hz, " Hz from t0 = ", t0, " s, ",
-                                   out.masked_samples, " masked samples"),
+                                   out->masked_samples, " masked samples"),
                     quiet);
 
-  // Calibration.
+  return imu;
+}
+
+// The calibration's options: the declared ones, or the reference motion's segment from t0.
+ImuCalibrationOptions CalibrationFor(const Capture& capture, int p, const InertialStageOptions& options,
+                                     double t0, bool quiet) {
+  std::string why;
   ImuCalibrationOptions calib = options.calibration;
   if (options.calibration_source == CalibrationSource::kCaptureReference) {
     if (capture.reference.empty()) {
@@ -228,6 +231,100 @@ InertialStageOutput RunInertialStage(const Capture& capture, const std::string& 
                                                 calib.pose_time_s, " s"),
                                    ")"),
                     quiet);
+  return calib;
+}
+
+// The person's result in 3DPW's keys (identity cameras: no video fitted here).
+void FillInertialResult(const Capture& capture, const CapturePerson& person, const BodyModel& model,
+                        const BodySetup& setup, const SipMeasurements& m, const BodySequence& state,
+                        const InertialStageOptions& options, double t0, bool quiet,
+                        InertialStageOutput* out) {
+  std::string why;
+  const int M = state.num_frames;
+  Result& r = out->result;
+  r.sequence = std::filesystem::path(capture.folder).lexically_normal().filename().string();
+  if (r.sequence.empty()) r.sequence = person.id;
+  r.genders = {GenderCode(person.gender)};
+  r.betas = Eigen::MatrixXd::Zero(1, std::max(1, model.num_betas()));
+  for (size_t b = 0; b < person.betas.size() && static_cast<int>(b) < r.betas.cols(); ++b) {
+    r.betas(0, b) = person.betas[b];
+  }
+  std::vector<bool> all_valid(M, true);
+  for (int t = 0; t < M; ++t) {
+    for (int s = 0; s < setup.num_sensors(); ++s) all_valid[t] = all_valid[t] && m.valid[s][t];
+  }
+  // Video frames (or the IMU frames themselves).
+  const VideoSampling sampling = SampleVideoFrames(capture, t0, options.rate_hz, M);
+  const int N = static_cast<int>(sampling.img_frame_ids.size());
+  r.img_frame_ids = sampling.img_frame_ids;
+  std::vector<bool> frame_valid(N);
+  for (int f = 0; f < N; ++f) frame_valid[f] = sampling.inside[f] && all_valid[r.img_frame_ids[f]];
+  PersonArrays arrays = StateArrays(setup, state, r.img_frame_ids, kStage, quiet);
+  r.poses = {arrays.poses};
+  r.trans = {arrays.trans};
+  r.poses_60Hz = {arrays.poses60};
+  r.trans_60Hz = {arrays.trans60};
+  r.joint_positions = {arrays.joints};
+  r.cam_poses.assign(N, Eigen::Matrix4d::Identity());
+  r.cam_intrinsics = Eigen::Matrix3d::Identity();
+  r.poses2d = {std::vector<Pw3dKeypoints>(N, Pw3dKeypoints::Zero())};
+  r.campose_valid = {std::vector<bool>(N, false)};
+  r.sensor_names = {out->sensors};
+  std::vector<Eigen::Matrix3d> gfi, bfs;
+  for (const SensorCalibration& c : out->calibration.sensors) {
+    gfi.push_back(c.global_from_inertial);
+    bfs.push_back(c.bone_from_sensor);
+  }
+  r.global_from_inertial = {gfi};
+  r.bone_from_sensor = {bfs};
+  std::vector<double> stats;
+  double total = out->summary.setup_s;
+  for (const SipPhaseSummary& ph : out->summary.phases) {
+    const std::pair<const char*, double> values[] = {
+        {"iterations", ph.iterations},        {"initial_cost", ph.initial_cost},
+        {"final_cost", ph.final_cost},        {"total_s", ph.total_s},
+        {"linear_solver_s", ph.linear_solver_s}, {"jacobian_s", ph.jacobian_s}};
+    for (const auto& [name, value] : values) {
+      r.residual_names.push_back(StrCat(ph.name, "_", name));
+      stats.push_back(value);
+    }
+    total += ph.total_s;
+  }
+  r.residual_names.push_back("solve_total_s");
+  stats.push_back(total);
+  r.residual_names.push_back("orientation_rms_deg");
+  stats.push_back(out->residuals.orientation_rms_deg);
+  r.residual_names.push_back("acceleration_rms_mps2");
+  stats.push_back(out->residuals.acceleration_rms_mps2);
+  r.residual_stats = Eigen::Map<const Eigen::MatrixXd>(stats.data(), 1, stats.size());
+  r.frame_valid = {frame_valid};
+  VIPCAP_CHECK(r.Check(&why), "inertial stage built an inconsistent result: ", why);
+}
+
+}  // namespace
+
+InertialStageOutput RunInertialStage(const Capture& capture, const std::string& person_id,
+                                     const InertialStageOptions& options, bool quiet,
+                                     const BodySequence* given_state) {
+  std::string why;
+  if (!options.Check(&why)) throw Error(StrCat("inertial stage options: ", why));
+  if (capture.video && capture.estimate_video_time_offset) {
+    throw InputError(capture.ManifestPath(), "video_time_offset_s is \"estimate\": only `vipcap run` "
+                     "estimates it; give the offset in seconds for this command");
+  }
+  const int p = FindCapturePerson(capture, person_id);
+  const CapturePerson& person = capture.persons[p];
+  InertialStageOutput out;
+  out.person = person.id;
+  out.rate_hz = options.rate_hz;
+
+  std::vector<BodySensor> body_sensors;
+  std::vector<CalibrationSensor> calib_sensors;
+  std::shared_ptr<const BodyModel> model = TrackingSensors(capture, p, &body_sensors, &calib_sensors, &out);
+  const ImuRecording imu = ReadTrackingImu(capture, p, options, quiet, &out);
+  const int M = imu.sensors[0].num_samples();
+  const double t0 = out.first_frame_time_s;
+  const ImuCalibrationOptions calib = CalibrationFor(capture, p, options, t0, quiet);
   out.calibration = CalibrateImu(imu, calib_sensors, calib);
   Progress::Message(kStage, out.calibration.BriefReport(), quiet);
 
@@ -261,65 +358,7 @@ InertialStageOutput RunInertialStage(const Capture& capture, const std::string& 
                                    " m/s²"),
                     quiet);
 
-  // Result.
-  Result& r = out.result;
-  r.sequence = std::filesystem::path(capture.folder).lexically_normal().filename().string();
-  if (r.sequence.empty()) r.sequence = person.id;
-  r.genders = {GenderCode(person.gender)};
-  r.betas = Eigen::MatrixXd::Zero(1, std::max(1, model->num_betas()));
-  for (size_t b = 0; b < person.betas.size() && static_cast<int>(b) < r.betas.cols(); ++b) {
-    r.betas(0, b) = person.betas[b];
-  }
-  std::vector<bool> all_valid(M, true);
-  for (int t = 0; t < M; ++t) {
-    for (int s = 0; s < setup.num_sensors(); ++s) all_valid[t] = all_valid[t] && m.valid[s][t];
-  }
-  // Video frames (or the IMU frames themselves).
-  const VideoSampling sampling = SampleVideoFrames(capture, t0, options.rate_hz, M);
-  const int N = static_cast<int>(sampling.img_frame_ids.size());
-  r.img_frame_ids = sampling.img_frame_ids;
-  std::vector<bool> frame_valid(N);
-  for (int f = 0; f < N; ++f) frame_valid[f] = sampling.inside[f] && all_valid[r.img_frame_ids[f]];
-  PersonArrays arrays = StateArrays(setup, state, r.img_frame_ids, kStage, quiet);
-  r.poses = {arrays.poses};
-  r.trans = {arrays.trans};
-  r.poses_60Hz = {arrays.poses60};
-  r.trans_60Hz = {arrays.trans60};
-  r.joint_positions = {arrays.joints};
-  r.cam_poses.assign(N, Eigen::Matrix4d::Identity());
-  r.cam_intrinsics = Eigen::Matrix3d::Identity();
-  r.poses2d = {std::vector<Pw3dKeypoints>(N, Pw3dKeypoints::Zero())};
-  r.campose_valid = {std::vector<bool>(N, false)};
-  r.sensor_names = {out.sensors};
-  std::vector<Eigen::Matrix3d> gfi, bfs;
-  for (const SensorCalibration& c : out.calibration.sensors) {
-    gfi.push_back(c.global_from_inertial);
-    bfs.push_back(c.bone_from_sensor);
-  }
-  r.global_from_inertial = {gfi};
-  r.bone_from_sensor = {bfs};
-  std::vector<double> stats;
-  double total = out.summary.setup_s;
-  for (const SipPhaseSummary& ph : out.summary.phases) {
-    const std::pair<const char*, double> values[] = {
-        {"iterations", ph.iterations},        {"initial_cost", ph.initial_cost},
-        {"final_cost", ph.final_cost},        {"total_s", ph.total_s},
-        {"linear_solver_s", ph.linear_solver_s}, {"jacobian_s", ph.jacobian_s}};
-    for (const auto& [name, value] : values) {
-      r.residual_names.push_back(StrCat(ph.name, "_", name));
-      stats.push_back(value);
-    }
-    total += ph.total_s;
-  }
-  r.residual_names.push_back("solve_total_s");
-  stats.push_back(total);
-  r.residual_names.push_back("orientation_rms_deg");
-  stats.push_back(out.residuals.orientation_rms_deg);
-  r.residual_names.push_back("acceleration_rms_mps2");
-  stats.push_back(out.residuals.acceleration_rms_mps2);
-  r.residual_stats = Eigen::Map<const Eigen::MatrixXd>(stats.data(), 1, stats.size());
-  r.frame_valid = {frame_valid};
-  VIPCAP_CHECK(r.Check(&why), "inertial stage built an inconsistent result: ", why);
+  FillInertialResult(capture, person, *model, setup, m, state, options, t0, quiet, &out);
   out.model = model;
   out.setup = setup;
   out.measurements = m;
