@@ -38,15 +38,6 @@ struct CaptureInitArgs {
   bool force = false, quiet = false;
 };
 
-double Number(const std::string& flag, const std::string& text) {
-  char* end = nullptr;
-  const double v = std::strtod(text.c_str(), &end);
-  if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(v)) {
-    throw InputError(flag, "'", text, "' is not a number");
-  }
-  return v;
-}
-
 // capture.json's way of naming a file: relative to OUT when it is inside OUT, else absolute.
 std::string CapturePath(const std::string& out, const std::string& path) {
   const fs::path abs = fs::weakly_canonical(fs::absolute(path));
@@ -162,7 +153,7 @@ CaptureVideo DescribeVideo(const CaptureInitArgs& a) {
     video.file = CapturePath(a.out, a.video);
   }
   if (!a.num_frames.empty()) {
-    const double n = Number("--num-frames", a.num_frames);
+    const double n = FlagNumber("--num-frames", a.num_frames);
     if (n < 1 || n != std::floor(n) || n > 1e9) {
       throw InputError("--num-frames", "'", a.num_frames, "' must be a whole number >= 1");
     }
@@ -224,8 +215,8 @@ CaptureCalibration ParseCalibrationFlag(const CaptureInitArgs& a, bool has_video
   }
   const std::string window = a.calibration.substr(at + 1);
   const size_t colon = window.find(':');
-  cal.start_s = Number("--calibration (start)", window.substr(0, colon));
-  if (colon != std::string::npos) cal.duration_s = Number("--calibration (duration)", window.substr(colon + 1));
+  cal.start_s = FlagNumber("--calibration (start)", window.substr(0, colon));
+  if (colon != std::string::npos) cal.duration_s = FlagNumber("--calibration (duration)", window.substr(colon + 1));
   if (!(cal.duration_s > 0.0)) throw InputError("--calibration", "duration ", cal.duration_s, " must be > 0 (s)");
   cal.heading = a.heading.empty() && has_video ? "video" : a.heading;
   if (cal.heading.empty()) {
@@ -256,10 +247,10 @@ CapturePerson DescribePerson(const CaptureInitArgs& a, const SensorMap& map) {
   }
   for (size_t start = 0; !a.betas.empty() && start <= a.betas.size();) {
     const size_t comma = std::min(a.betas.find(',', start), a.betas.size());
-    person.betas.push_back(Number("--betas", a.betas.substr(start, comma - start)));
+    person.betas.push_back(FlagNumber("--betas", a.betas.substr(start, comma - start)));
     start = comma + 1;
   }
-  if (!a.height.empty()) person.height_m = Number("--height", a.height);
+  if (!a.height.empty()) person.height_m = FlagNumber("--height", a.height);
   person.imu = "imu/" + a.person + ".csv";
   for (const SensorMapEntry& e : map.entries) person.sensors.push_back(e.sensor);
   return person;
@@ -307,13 +298,13 @@ void DescribeVideoParts(const CaptureInitArgs& a, Capture* c, std::vector<std::s
   if (a.video.empty()) return;
   c->video = DescribeVideo(a);
   if (a.video_rate.empty()) throw InputError("--video-rate", "required with --video (frames per second)");
-  c->video_rate_hz = Number("--video-rate", a.video_rate);
+  c->video_rate_hz = FlagNumber("--video-rate", a.video_rate);
   if (a.video_offset.empty()) {
     throw InputError("--video-offset", "required with --video: the IMU-clock time of video frame 0 "
                      "(s), or 'estimate' (vipcap run estimates it from limb motion)");
   }
   c->estimate_video_time_offset = a.video_offset == "estimate";
-  if (!c->estimate_video_time_offset) c->video_time_offset_s = Number("--video-offset", a.video_offset);
+  if (!c->estimate_video_time_offset) c->video_time_offset_s = FlagNumber("--video-offset", a.video_offset);
   if (c->video->file.empty()) {
     for (int f = 0; f < c->video->num_frames; ++f) inputs->push_back(c->Resolve(c->VideoFramePath(f)));
   } else {

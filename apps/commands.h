@@ -40,4 +40,9 @@ void RegisterCaptureCommands(CLI::App& app, CommandRegistry& registry);
 // (e.g. a video). Does nothing otherwise: ReadCapture reports a missing path itself.
 void ThrowIfNotACapture(const std::string& path);
 
+// A flag's value taken as text and parsed here, so that a bad value is one line naming the flag
+// (CLI11's own conversion error adds a second line): InputError "FLAG: 'TEXT' is not a number"
+// for empty, trailing or non-finite text.
+double FlagNumber(const std::string& flag, const std::string& text);
+
 }  // namespace vipcap::apps

@@ -32,15 +32,6 @@ struct SipArgs {
   bool no_acc_bias = false, quiet = false, verbose = false;
 };
 
-double Number(const std::string& flag, const std::string& text) {
-  char* end = nullptr;
-  const double v = std::strtod(text.c_str(), &end);
-  if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(v)) {
-    throw InputError(flag, "'", text, "' is not a number");
-  }
-  return v;
-}
-
 // The reference motion: an upper bound, on request only.
 void UseReferenceCalibration(const SipArgs& a, const Capture& capture, bool declared_flags,
                              InertialStageOptions* options) {
@@ -52,7 +43,7 @@ void UseReferenceCalibration(const SipArgs& a, const Capture& capture, bool decl
     throw InputError("--calib", "reference: ", capture.ManifestPath(),
                      " has no reference; declare the calibration (--calib declared or pose)");
   }
-  options->reference_seconds = Number("--calib-seconds", a.calib_seconds);
+  options->reference_seconds = FlagNumber("--calib-seconds", a.calib_seconds);
   if (!(options->reference_seconds > 0.0)) {
     throw InputError("--calib-seconds", a.calib_seconds, " must be > 0 (s)");
   }
@@ -76,8 +67,8 @@ void UsePoseFlags(const SipArgs& a, const Capture& capture, InertialStageOptions
   if (!ParseHeadingSpec(a.heading, &options->calibration, &problem)) {
     throw InputError("--heading", problem);
   }
-  options->calibration.pose_time_s = Number("--calib-time", a.calib_time);
-  options->calibration.pose_window_s = Number("--calib-window", a.calib_window);
+  options->calibration.pose_time_s = FlagNumber("--calib-time", a.calib_time);
+  options->calibration.pose_window_s = FlagNumber("--calib-window", a.calib_window);
   if (!(options->calibration.pose_window_s >= 0.0)) {
     throw InputError("--calib-window", a.calib_window, " must be >= 0 (s)");
   }
@@ -158,13 +149,13 @@ int RunSip(const SipArgs& a) {
     throw InputError("--solver", "'", a.solver, "' must be banded or ceres");
   }
   if (!a.iterations.empty()) {
-    const double n = Number("--iterations", a.iterations);
+    const double n = FlagNumber("--iterations", a.iterations);
     if (n < 1 || n != std::floor(n) || n > 1e6) {
       throw InputError("--iterations", "'", a.iterations, "' must be a whole number >= 1");
     }
     options.sip.iterations = static_cast<int>(n);
   }
-  options.rate_hz = Number("--rate", a.rate_hz);
+  options.rate_hz = FlagNumber("--rate", a.rate_hz);
   if (!(options.rate_hz > 0.0)) throw InputError("--rate", a.rate_hz, " must be > 0 (Hz)");
   options.sip.verbose = a.verbose;
   options.prior = a.prior;

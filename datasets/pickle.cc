@@ -535,10 +535,9 @@ void Machine::BuildArray(PickleObject* array, const PickleObject& state) {
 
 }  // namespace
 
-std::string PickleObject::Text() const {
-  if (type != PickleType::kBytes) return bytes;
+std::string Latin1ToUtf8(const std::string& latin1) {
   std::string out;
-  for (char ch : bytes) {
+  for (char ch : latin1) {
     const auto c = static_cast<unsigned char>(ch);
     if (c < 0x80) {
       out.push_back(ch);
@@ -549,6 +548,8 @@ std::string PickleObject::Text() const {
   }
   return out;
 }
+
+std::string PickleObject::Text() const { return type == PickleType::kBytes ? Latin1ToUtf8(bytes) : bytes; }
 
 const PickleObject* PickleObject::Find(const std::string& key) const {
   for (const auto& entry : entries) {

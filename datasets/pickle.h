@@ -80,4 +80,7 @@ class Pickle {
 Pickle ParsePickle(const uint8_t* bytes, size_t size, const std::string& path);
 Pickle ReadPickle(const std::string& path);
 
+// Latin-1 bytes as UTF-8 text (each byte is its code point).
+std::string Latin1ToUtf8(const std::string& latin1);
+
 }  // namespace vipcap

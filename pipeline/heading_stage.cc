@@ -191,7 +191,8 @@ void CombineSharedWithAcceleration(const PersonInput& in, double max_std_deg, Pe
   }
   HeadingsFromAcceleration(in, max_std_deg, &acc);
   for (size_t s = 0; s < e->sensors.size(); ++s) {
-    if (acc.heading_std_deg[s] == e->heading_std_deg[s] || !std::isfinite(acc.heading_std_deg[s])) continue;
+    // Only the sensors the accelerations gave a heading (those left at infinity got none).
+    if (HeadingShowsInLimbs(in.sensors[s].bone) || !std::isfinite(acc.heading_std_deg[s])) continue;
     const double w_acc = 1.0 / std::pow(acc.heading_std_deg[s], 2);
     const double w_shared = 1.0 / std::pow(e->heading_std_deg[s], 2);
     e->heading_rad[s] += w_acc * std::remainder(acc.heading_rad[s] - e->heading_rad[s], 2 * kPi) / (w_acc + w_shared);

@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "datasets/pickle.h"
+
 namespace vipcap::testing {
 
 class PickleBuilder {
@@ -72,19 +74,6 @@ class PickleBuilder {
   PickleBuilder& Stop() { return Op('.'); }
   const std::string& bytes() const { return bytes_; }
 
-  static std::string Latin1ToUtf8(const std::string& raw) {
-    std::string out;
-    for (char ch : raw) {
-      const auto c = static_cast<unsigned char>(ch);
-      if (c < 0x80) {
-        out.push_back(ch);
-      } else {
-        out.push_back(static_cast<char>(0xc0 | (c >> 6)));
-        out.push_back(static_cast<char>(0x80 | (c & 0x3f)));
-      }
-    }
-    return out;
-  }
   // Little-endian float64 / uint16 bytes.
   static std::string F8(const std::vector<double>& v) {
     return std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(double));

@@ -39,6 +39,14 @@ SynthOptions RoutineCapture(uint64_t seed, bool shared) {
   return o;
 }
 
+// 2 s, one wearer, no bystander: for the tests of the plumbing.
+SynthOptions ShortRoutineCapture(uint64_t seed) {
+  SynthOptions o = RoutineCapture(seed, false);
+  o.bystanders = 0;
+  o.seconds = 2.0;
+  return o;
+}
+
 double Mpjpe(const std::string& result_path, const std::string& reference_path) {
   const BodyModel& model = BuiltinBodyModel();
   return EvaluateResult(ReadResult(result_path), result_path, model, ReadResult(reference_path),
@@ -186,10 +194,7 @@ TEST(HeadingStagePipeline, SharedHeadingAndAWrongDeclaration) {
 TEST(HeadingStagePipeline, ADeclaredPoseFileIsPartOfTheFingerprint) {
   TempDir dir;
   const std::string folder = dir.File("capture");
-  SynthOptions o = RoutineCapture(6, false);
-  o.bystanders = 0;
-  o.seconds = 2.0;
-  WriteSynthCapture(SynthesizeCapture(o), folder);
+  WriteSynthCapture(SynthesizeCapture(ShortRoutineCapture(6)), folder);
   std::vector<double> pose(72, 0.0);
   WriteNpy(folder + "/pose.npy", NpyArray::FromDouble(pose, {72}));
   Capture c = ReadCapture(folder);
@@ -282,10 +287,7 @@ TEST(HeadingStagePipeline, AReferenceFreeCaptureWithAGivenCamera) {
 TEST(HeadingStagePipeline, TheRunConfigurationDeclaresWhatTheCaptureDoesNot) {
   TempDir dir;
   const std::string folder = dir.File("capture");
-  SynthOptions o = RoutineCapture(10, false);
-  o.bystanders = 0;
-  o.seconds = 2.0;
-  WriteSynthCapture(SynthesizeCapture(o), folder);
+  WriteSynthCapture(SynthesizeCapture(ShortRoutineCapture(10)), folder);
   Capture c = ReadCapture(folder);
   const CaptureCalibration declared = *c.persons[0].calibration;
   RunCapture(folder, dir.File("in_capture"), "declared");
