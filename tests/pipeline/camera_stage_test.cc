@@ -321,6 +321,7 @@ TEST(CameraTrajectoryIoTest, MalformedNamesTheKey) {
   ExpectReadError(replace("\"image_width\": 640", "\"image_width\": \"640\""), "image_width");
   ExpectReadError(replace("\"num_tags\": 0", "\"num_tags\": 0.5"), "frames[1].num_tags");
   ExpectReadError(replace("\"metric\": false,", "\"metric\": false, \"metrc\": 1,"), "metrc");
+  ExpectReadError(replace("\"gravity_aligned\": false", "\"gravity_aligned\": \"yes\""), "gravity_aligned");
   ExpectReadError(replace("\"frame\": 2", "\"frame\": 5"), "frames[2].frame");
   ExpectReadError(replace("\"format\": \"vipcap-camera-trajectory\",", ""), "format");
   ExpectReadError(good.substr(0, good.size() / 2), "invalid JSON");
