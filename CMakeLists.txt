@@ -1,6 +1,7 @@
 # vipcap — video + inertial human pose capture.
 # One library target per layer, each linking only the layers below it (docs/ARCHITECTURE.md):
-#   core -> body -> {inertial, vision} -> calib -> fusion -> datasets -> pipeline -> apps
+#   core -> body -> {inertial, vision} -> calib -> fusion
+#        -> datasets (mocap -> formats -> eval -> synth) -> pipeline -> apps
 # Only vision/, calib/ and datasets/ may use OpenCV, OpenGV and AprilTag.
 cmake_minimum_required(VERSION 3.18)
 project(vipcap VERSION 0.1.0 LANGUAGES C CXX)

@@ -1,6 +1,6 @@
 // vipcap calib camera: camera intrinsics from photos or videos of a chessboard or an AprilTag
 // board (docs/camera-calibration.md). The file it writes is a capture's camera.yaml
-// (datasets/camera_yaml.h reads it).
+// (datasets/formats/camera_yaml.h reads it).
 //
 // This file owns the `calib` subcommand group; further calibration commands (IMU/camera
 // alignment) belong here as more subcommands of the same group.
@@ -15,7 +15,7 @@
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/progress.h"
-#include "datasets/board.h"
+#include "datasets/formats/board.h"
 
 namespace vipcap::apps {
 namespace {

@@ -8,9 +8,9 @@
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/progress.h"
-#include "datasets/capture.h"
-#include "datasets/evaluation.h"
-#include "datasets/result.h"
+#include "datasets/formats/capture.h"
+#include "datasets/eval/evaluation.h"
+#include "datasets/formats/result.h"
 #include "pipeline/camera_stage.h"
 #include "pipeline/camera_trajectory_io.h"
 

@@ -14,11 +14,11 @@
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/progress.h"
-#include "datasets/board.h"
-#include "datasets/camera_yaml.h"
-#include "datasets/capture.h"
-#include "datasets/imu_import.h"
-#include "datasets/openpose.h"
+#include "datasets/formats/board.h"
+#include "datasets/formats/camera_yaml.h"
+#include "datasets/formats/capture.h"
+#include "datasets/formats/imu_import.h"
+#include "datasets/formats/openpose.h"
 #include "vision/frame_source.h"
 
 namespace fs = std::filesystem;

@@ -6,8 +6,8 @@
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/progress.h"
-#include "datasets/evaluate_result.h"
-#include "datasets/pw3d_files.h"
+#include "datasets/eval/evaluate_result.h"
+#include "datasets/eval/pw3d_files.h"
 
 namespace vipcap::apps {
 namespace {

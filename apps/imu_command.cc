@@ -1,6 +1,6 @@
 // vipcap imu {import, info}: real IMU recordings (Xsens MT Manager / DOT exports, DIP-IMU npz,
 // TotalCapture .sensors, the canonical CSV itself) into the canonical IMU CSV
-// (docs/imu-formats.md). The readers are datasets/imu_import.h's, shared with `capture init`.
+// (docs/imu-formats.md). The readers are datasets/formats/imu_import.h's, shared with `capture init`.
 #include <algorithm>
 #include <cstdio>
 #include <iostream>
@@ -10,8 +10,8 @@
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/progress.h"
-#include "datasets/imu_csv.h"
-#include "datasets/imu_import.h"
+#include "datasets/formats/imu_csv.h"
+#include "datasets/formats/imu_import.h"
 #include "inertial/imu_resample.h"
 
 namespace vipcap::apps {

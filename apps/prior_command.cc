@@ -16,10 +16,10 @@
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/progress.h"
-#include "datasets/amass.h"
-#include "datasets/bvh.h"
-#include "datasets/motion.h"
-#include "datasets/retarget.h"
+#include "datasets/mocap/amass.h"
+#include "datasets/mocap/bvh.h"
+#include "datasets/mocap/motion.h"
+#include "datasets/mocap/retarget.h"
 #include "inertial/pose_prior.h"
 
 namespace fs = std::filesystem;
@@ -139,7 +139,7 @@ int RunPriorFit(const PriorFitArgs& args) {
       ", stride ", args.stride, ", limit_percentile ", Number(args.options.limit_percentile),
       " %, limit_margin ", Number(args.options.limit_margin_rad), " rad, regularization ",
       Number(args.options.regularization_rad2), " rad^2\n",
-      "poses: BVH retargeted to SMPL (datasets/retarget.h, default joint map, builtin body's "
+      "poses: BVH retargeted to SMPL (datasets/mocap/retarget.h, default joint map, builtin body's "
       "rest joints = SMPL neutral layout); AMASS .npz as stored (SMPL-H/X: body joints, hands "
       "zero)");
 

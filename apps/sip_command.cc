@@ -9,8 +9,8 @@
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/progress.h"
-#include "datasets/capture.h"
-#include "datasets/result.h"
+#include "datasets/formats/capture.h"
+#include "datasets/formats/result.h"
 #include "pipeline/heading_stage.h"
 #include "pipeline/inertial_stage.h"
 

@@ -4,7 +4,7 @@
 #include "apps/commands.h"
 #include "core/error.h"
 #include "core/progress.h"
-#include "datasets/synth.h"
+#include "datasets/synth/synth.h"
 
 namespace vipcap::apps {
 namespace {

@@ -1,4 +1,4 @@
-// The synthetic-capture renderer (datasets/render.h) at the default synth size, 320×240 with
+// The synthetic-capture renderer (datasets/synth/render.h) at the default synth size, 320×240 with
 // 2× supersampling: background + board only, with one and two built-in bodies, with a
 // distorted camera, and the one-off scene construction. The baseline for ratios is
 // BM_RenderBackground in the same run.
@@ -9,8 +9,8 @@
 
 #include "body/builtin_model.h"
 #include "body/lbs.h"
-#include "datasets/board.h"
-#include "datasets/render.h"
+#include "datasets/formats/board.h"
+#include "datasets/synth/render.h"
 
 namespace vipcap {
 namespace {

@@ -18,7 +18,7 @@
 #include <memory>
 
 #include "body/builtin_model.h"
-#include "datasets/synth.h"
+#include "datasets/synth/synth.h"
 #include "inertial/sip.h"
 
 namespace vipcap {

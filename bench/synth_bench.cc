@@ -13,7 +13,7 @@
 #include <unistd.h>
 
 #include "body/builtin_model.h"
-#include "datasets/synth.h"
+#include "datasets/synth/synth.h"
 
 namespace vipcap {
 namespace {

@@ -9,7 +9,7 @@
 //          mean depth (the side of the head, not the cheek);
 //   L/RHeel ankle-dominant: the most backward and lowest (max −z − (y − y_min));
 //   L/RSmallToe foot-dominant: the most forward, lateral and lowest.
-// Synthesis renders detections at these vertices (datasets/synth.h); the fusion reprojects the
+// Synthesis renders detections at these vertices (datasets/synth/synth.h); the fusion reprojects the
 // same points as rigid offsets in their dominant joint's frame (fusion/fusion.h).
 #pragma once
 

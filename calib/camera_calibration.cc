@@ -215,7 +215,7 @@ CalibrationTagLayout AprilTagBoardLayout(const CameraCalibrationOptions& o) {
   if (!o.tag_layout.empty()) return o.tag_layout;
   CalibrationTagLayout layout;
   const double s = o.tag_size_m, pitch = o.tag_size_m + o.tag_spacing_m;
-  // libapriltag's corner order (datasets/board.h): (−s/2, +s/2), (+s/2, +s/2), (+s/2, −s/2),
+  // libapriltag's corner order (datasets/formats/board.h): (−s/2, +s/2), (+s/2, +s/2), (+s/2, −s/2),
   // (−s/2, −s/2) about the tag centre, y down the board.
   const double dx[4] = {-0.5, 0.5, 0.5, -0.5}, dy[4] = {0.5, 0.5, -0.5, -0.5};
   for (int r = 0; r < o.tag_rows; ++r) {
@@ -539,7 +539,7 @@ void WriteCameraCalibrationYaml(const std::string& path, const CameraCalibration
   cv::FileStorage fs(".yaml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY |
                                   cv::FileStorage::FORMAT_YAML);
   fs.writeComment(" Camera intrinsics from `vipcap calib camera` (docs/camera-calibration.md);"
-                  " readable as a capture's camera.yaml (datasets/camera_yaml.h).");
+                  " readable as a capture's camera.yaml (datasets/formats/camera_yaml.h).");
   fs << "image_width" << result.image_width;
   fs << "image_height" << result.image_height;
   cv::Mat k(3, 3, CV_64F);

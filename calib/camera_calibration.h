@@ -39,7 +39,7 @@ enum class CalibrationBoardKind {
 };
 
 // Tag id → its four corners in the board frame (m), libapriltag's corner order
-// (datasets/board.h): the same map as vision/board_pose.h's BoardLayout.
+// (datasets/formats/board.h): the same map as vision/board_pose.h's BoardLayout.
 using CalibrationTagLayout = std::map<int, std::array<Eigen::Vector3d, 4>>;
 
 struct CameraCalibrationOptions {
@@ -49,7 +49,7 @@ struct CameraCalibrationOptions {
   int rows = 6;                   // inner corners along a board column (squares − 1), ≥ 2
   double square_size_m = 0.025;   // m, side of one square, in (0, 1] (25 mm is 0.025)
   // AprilTag grid (board = kAprilTagGrid): tag_cols × tag_rows tags, ids row-major from
-  // tag_first_id, laid out as datasets/board.h's BoardGrid (origin at the top-left corner of
+  // tag_first_id, laid out as datasets/formats/board.h's BoardGrid (origin at the top-left corner of
   // the top-left tag, x along a row, y down the columns, z = 0 the board plane) — unless
   // tag_layout is given (e.g. read from a board.json), which then replaces the grid.
   std::string tag_family = "tag36h11";  // libapriltag family (vision/apriltag_family.h)
@@ -83,7 +83,7 @@ std::vector<Eigen::Vector3d> ChessboardCornersInBoard(const CameraCalibrationOpt
 
 // The AprilTag board's tags: options.tag_layout if not empty, else the grid (tag centre of row
 // r, column c at ((c + ½) pitch − gap/2, (r + ½) pitch − gap/2, 0), pitch = size + gap, as
-// datasets/board.h's MakeGridBoard).
+// datasets/formats/board.h's MakeGridBoard).
 CalibrationTagLayout AprilTagBoardLayout(const CameraCalibrationOptions& options);
 
 // One view to examine: an image file, or one frame of a video file.
@@ -164,7 +164,7 @@ CameraCalibrationResult CalibrateCameraFromImages(const std::vector<std::string>
                                                   const CameraCalibrationOptions& options,
                                                   const CalibrationProgress& progress = {});
 
-// Writes the result as OpenCV FileStorage YAML that datasets/camera_yaml.h reads back as a
+// Writes the result as OpenCV FileStorage YAML that datasets/formats/camera_yaml.h reads back as a
 // capture's camera.yaml (image_width, image_height, camera_matrix, distortion_coefficients as
 // float64 matrices), plus rms, per_view_errors, the board and the used/rejected view names
 // (with each rejection's reason).

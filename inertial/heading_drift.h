@@ -6,7 +6,7 @@
 //   corrected global_from_sensor = Ry(δ) · global_from_sensor
 //   corrected free acceleration   a' = Ry(δ) (a − g) + g = Ry(δ) a      (g = −9.81 e_y, Ry g = g)
 // Ry(δ) = Exp(δ e_y): a right-handed turn by δ about +y. The synthetic generator
-// (datasets/synth.h) simulates inertial_from_sensor = G_sᵀ Ry(δ)ᵀ global_from_sensor_true, so
+// (datasets/synth/synth.h) simulates inertial_from_sensor = G_sᵀ Ry(δ)ᵀ global_from_sensor_true, so
 // the correction with the true δ restores the true measurements exactly.
 //
 // Parameterisation: δ_s is piecewise linear in the state frame t with knots every

@@ -1,4 +1,4 @@
-// IMU recordings in memory: what every IMU reader (inertial/, datasets/imu_csv.h) produces and
+// IMU recordings in memory: what every IMU reader (inertial/, datasets/formats/imu_csv.h) produces and
 // the inertial stage consumes.
 //
 // Frames and units (docs/capture-format.md, "Frames"):

@@ -1,5 +1,6 @@
 # pipeline: the stages run on a capture (camera, inertial, association, fusion, `vipcap run`).
-vipcap_add_library(vipcap_pipeline vipcap_datasets vipcap_fusion vipcap_inertial)
+vipcap_add_library(vipcap_pipeline vipcap_synth vipcap_eval vipcap_formats vipcap_mocap vipcap_fusion vipcap_calib
+  vipcap_inertial)
 
 # VIPCAP_BUILD_ID = version[+commit[-dirty-hash]] for the stage fingerprints, regenerated at
 # every build by pipeline/build_id.cmake (the header only changes when the source tree does).

@@ -1,7 +1,7 @@
 // The association stage (`vipcap associate`, docs/association.md, "`vipcap associate` and
 // association.json"): which 2D detection of each video frame belongs to which IMU wearer.
 //
-//   detections (OpenPose JSON per frame, datasets/openpose.h)
+//   detections (OpenPose JSON per frame, datasets/formats/openpose.h)
 //     → SMPL-joint order (DetectionToSmplJoints: KeypointToSmplJoint's table; COCO-18 gets its
 //       pelvis from the hip midpoint)
 //     → frames whose camera pose is invalid keep their detections but are no evidence
@@ -19,9 +19,9 @@
 #include <vector>
 
 #include "body/body_model.h"
-#include "datasets/capture.h"
-#include "datasets/openpose.h"
-#include "datasets/result.h"
+#include "datasets/formats/capture.h"
+#include "datasets/formats/openpose.h"
+#include "datasets/formats/result.h"
 #include "pipeline/camera_trajectory_io.h"
 #include "vision/association.h"
 #include "vision/tracklets.h"

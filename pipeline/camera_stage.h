@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "datasets/capture.h"
+#include "datasets/formats/capture.h"
 #include "pipeline/camera_trajectory_io.h"
 #include "vision/apriltag_detector.h"
 #include "vision/board_pose.h"

@@ -10,8 +10,8 @@
 #include "core/error.h"
 #include "core/file_util.h"
 #include "core/progress.h"
-#include "datasets/evaluate_result.h"
-#include "datasets/synth.h"
+#include "datasets/eval/evaluate_result.h"
+#include "datasets/synth/synth.h"
 #include "pipeline/run_pipeline.h"
 #include "pipeline/sip_accuracy.h"
 

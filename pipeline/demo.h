@@ -5,7 +5,7 @@
 
 #include <string>
 
-#include "datasets/evaluation.h"
+#include "datasets/eval/evaluation.h"
 
 namespace vipcap {
 

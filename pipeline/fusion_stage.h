@@ -26,9 +26,9 @@
 #include <string>
 #include <vector>
 
-#include "datasets/capture.h"
-#include "datasets/openpose.h"
-#include "datasets/result.h"
+#include "datasets/formats/capture.h"
+#include "datasets/formats/openpose.h"
+#include "datasets/formats/result.h"
 #include "fusion/fusion.h"
 #include "fusion/shape_fit.h"
 #include "fusion/time_offset.h"

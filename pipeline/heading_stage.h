@@ -21,8 +21,8 @@
 #include <string>
 #include <vector>
 
-#include "datasets/capture.h"
-#include "datasets/openpose.h"
+#include "datasets/formats/capture.h"
+#include "datasets/formats/openpose.h"
 #include "fusion/video_heading.h"
 #include "inertial/calibration.h"
 #include "pipeline/associate_stage.h"

@@ -7,7 +7,7 @@
 //     → CalibrateImu (inertial/calibration.h): declared pose + heading, or the capture's
 //       reference motion (CalibrationSource)
 //     → MeasurementsFromImu → BodySetup (the person's body model, betas, sensor sites) → SolveSip
-//     → Result (datasets/result.h): poses_60Hz / trans_60Hz at the M IMU frames; poses, trans,
+//     → Result (datasets/formats/result.h): poses_60Hz / trans_60Hz at the M IMU frames; poses, trans,
 //       jointPositions at the video frames (img_frame_ids = the frame nearest to
 //       capture.VideoFrameTime(f)), or at the M frames when there is no video (N = M).
 //
@@ -33,8 +33,8 @@
 #include <string>
 #include <vector>
 
-#include "datasets/capture.h"
-#include "datasets/result.h"
+#include "datasets/formats/capture.h"
+#include "datasets/formats/result.h"
 #include "inertial/body_sequence.h"
 #include "inertial/calibration.h"
 #include "inertial/imu_resample.h"

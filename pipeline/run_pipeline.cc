@@ -13,8 +13,8 @@
 #include "core/progress.h"
 #include "body/builtin_model.h"
 #include "body/model_io.h"
-#include "datasets/overlay.h"
-#include "datasets/result.h"
+#include "datasets/synth/overlay.h"
+#include "datasets/formats/result.h"
 #include "pipeline/build_id.h"  // generated (pipeline/CMakeLists.txt)
 #include "vision/frame_source.h"
 

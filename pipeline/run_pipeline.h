@@ -76,7 +76,7 @@ struct RunOptions {
   std::string out;       // work folder (created)
   bool force = false;    // recompute every stage
   bool overlay = false;  // also write overlay/overlay.avi (bodies over the frames) and
-                         // overlay/residuals.png (per-frame 2D residuals), datasets/overlay.h
+                         // overlay/residuals.png (per-frame 2D residuals), datasets/synth/overlay.h
   bool quiet = false;
 };
 

@@ -17,9 +17,9 @@
 #include "core/file_util.h"
 #include "core/progress.h"
 #include "core/similarity.h"
-#include "datasets/capture.h"
-#include "datasets/evaluation.h"
-#include "datasets/openpose.h"
+#include "datasets/formats/capture.h"
+#include "datasets/eval/evaluation.h"
+#include "datasets/formats/openpose.h"
 #include "pipeline/associate_stage.h"
 #include "pipeline/camera_stage.h"
 #include "pipeline/heading_stage.h"
@@ -185,7 +185,7 @@ TrajectoryErrorMetrics TrajectoryError(const std::vector<Eigen::Matrix4d>& estim
   Similarity3 ref_from_est;
   if (alignment == TrajectoryAlignment::kSim3) {
     if (n < 3) return NaNMetrics(n, StrCat("Sim(3) needs >= 3 frames, ", n, " valid"));
-    // The evaluation's alignment (datasets/evaluation.h): Umeyama, or the orientations' rotation
+    // The evaluation's alignment (datasets/eval/evaluation.h): Umeyama, or the orientations' rotation
     // when the centres are (nearly) collinear.
     std::vector<Eigen::Matrix4d> est, ref;
     for (const int f : frames) {

@@ -1,7 +1,7 @@
 // The vision-stage accuracy experiment of issue 5 (docs/camera-trajectory.md and
 // docs/association.md, "Accuracy"), as one command: `vipcap bench vision-accuracy`.
 //
-// Synthetic captures from `vipcap synth` (datasets/synth.h: the chosen noise profile, wearers
+// Synthetic captures from `vipcap synth` (datasets/synth/synth.h: the chosen noise profile, wearers
 // with IMUs, bystanders, rendered AprilTag panels, hand-held camera path):
 //   (a) AprilTag: RunCameraStage (apriltag) on the main capture, against the reference cameras
 //       (reference/result.npz cam_poses): unaligned (the board corners are in the world, so a
@@ -25,7 +25,7 @@
 #include <string>
 #include <vector>
 
-#include "datasets/synth.h"
+#include "datasets/synth/synth.h"
 #include "pipeline/associate_stage.h"
 
 namespace vipcap {
@@ -34,7 +34,7 @@ namespace vipcap {
 
 enum class TrajectoryAlignment {
   kNone,  // compared as is (same world frame)
-  kSim3,  // the evaluation's Sim(3) (CameraTrajectoryError, datasets/evaluation.h): Umeyama of
+  kSim3,  // the evaluation's Sim(3) (CameraTrajectoryError, datasets/eval/evaluation.h): Umeyama of
           // the centres, or the orientations' rotation when they are (nearly) collinear
 };
 

@@ -1,4 +1,5 @@
-# One GoogleTest executable per module: tests/<module>/*_test.cc -> vipcap_<module>_tests.
+# One GoogleTest executable per module: tests/<module>/*_test.cc -> vipcap_<module>_tests
+# (datasets/<lib> -> vipcap_datasets_<lib>_tests).
 # Tests that need ../shared/data find it through VIPCAP_SHARED_DATA (set here to the sibling
 # folder when it exists) and skip with a message when it is absent.
 include(GoogleTest)
@@ -11,7 +12,8 @@ function(vipcap_add_tests module)
   if(NOT srcs)
     return()
   endif()
-  set(target vipcap_${module}_tests)
+  string(REPLACE "/" "_" target_stem ${module})
+  set(target vipcap_${target_stem}_tests)
   add_executable(${target} ${srcs} ${CMAKE_CURRENT_SOURCE_DIR}/test_util.cc)
   target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(${target} PRIVATE ${ARGN} Ceres::ceres GTest::gtest GTest::gtest_main)
@@ -33,6 +35,9 @@ vipcap_add_tests(inertial vipcap_inertial)
 vipcap_add_tests(vision vipcap_vision)
 vipcap_add_tests(calib vipcap_calib)
 vipcap_add_tests(fusion vipcap_fusion)
-vipcap_add_tests(datasets vipcap_datasets)
+vipcap_add_tests(datasets/mocap vipcap_mocap)
+vipcap_add_tests(datasets/formats vipcap_formats)
+vipcap_add_tests(datasets/eval vipcap_eval)
+vipcap_add_tests(datasets/synth vipcap_synth)
 vipcap_add_tests(pipeline vipcap_pipeline)
 vipcap_add_tests(apps vipcap_pipeline)

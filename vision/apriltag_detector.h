@@ -4,7 +4,7 @@
 // libapriltag's coordinates put (0, 0) at the top-left pixel's *corner* (pixel centres at
 // (0.5, 0.5)), so every coordinate it returns is 0.5 px too large in OpenCV's convention. This
 // detector subtracts 0.5 px from every corner and centre it reports. Evidence: on frames rendered
-// by datasets/render.h, raw libapriltag corners are +0.48, +0.47 px (mean) from the exact
+// by datasets/synth/render.h, raw libapriltag corners are +0.48, +0.47 px (mean) from the exact
 // projections in OpenCV's convention, 0.2 px after the shift (docs/synthesis.md, "A libapriltag
 // pixel convention to know"); on synthetic tags with exactly known edges, at decimate 1 without
 // edge refinement, the shifted corners are exact to < 0.01 px
@@ -12,7 +12,7 @@
 // up to ~0.21 px on such perfectly sharp edges; decimate 2 without refinement quantises them
 // to ±0.5 px.
 //
-// Corner order is libapriltag's (datasets/board.h explains it): corners[i] is the homography
+// Corner order is libapriltag's (datasets/formats/board.h explains it): corners[i] is the homography
 // image of the ideal tag corner i = (−1, +1), (+1, +1), (+1, −1), (−1, −1), i.e. for an upright
 // tag seen from the front bottom-left, bottom-right, top-right, top-left — the order in which a
 // board file lists each tag's 3D corners, so detection corner i ↔ board corner i.

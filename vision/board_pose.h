@@ -72,7 +72,7 @@
 
 namespace vipcap {
 
-// tag id → its four corners in F^W (m), libapriltag corner order (datasets/board.h).
+// tag id → its four corners in F^W (m), libapriltag corner order (datasets/formats/board.h).
 using BoardLayout = std::map<int, std::array<Eigen::Vector3d, 4>>;
 
 enum class AbsolutePoseMethod {

@@ -2,7 +2,7 @@
 // (core/gray_image.h) so that layers above vision/ never touch OpenCV.
 //
 //  * Image files, one per frame, given as a list of paths (a capture's `video.frames` pattern
-//    is expanded by its owner, datasets/capture.h's Capture::VideoFramePath, so the pattern
+//    is expanded by its owner, datasets/formats/capture.h's Capture::VideoFramePath, so the pattern
 //    syntax lives in one place). Any format cv::imread decodes.
 //  * A video file (`video.file`), decoded with cv::VideoCapture (FFmpeg/GStreamer backends on
 //    Debian, or OpenCV's own MJPEG/AVI reader). Decoding is **sequential**: seeking

@@ -2,7 +2,7 @@
 //
 // Input: detections[f][p] is person p of frame f, a K × 3 matrix of keypoints (x px, y px,
 // confidence), already mapped to SMPL-joint order by the caller (K = kSmplNumJoints; the layer
-// above, datasets/openpose.h, has the OpenPose → SMPL table). Confidence ≤ min_confidence means
+// above, datasets/formats/openpose.h, has the OpenPose → SMPL table). Confidence ≤ min_confidence means
 // "missing" (OpenPose writes 0 there); a detection with fewer than min_keypoints usable keypoints
 // is ignored (belongs to no tracklet).
 //

@@ -1,5 +1,5 @@
 // `vipcap calib camera` as a user runs it: OpenCV's real chessboard photos in, a camera.yaml
-// out that datasets/camera_yaml.h (and a capture manifest pointing at it) reads back; one-line
+// out that datasets/formats/camera_yaml.h (and a capture manifest pointing at it) reads back; one-line
 // errors for a wrong board, a unit slip and an --out that is an input; an AprilTag grid
 // (options and board.json) on rendered views and a video of them; errors for a missing video and
 // board option mistakes.
@@ -13,10 +13,10 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
-#include "datasets/board.h"
-#include "datasets/camera_yaml.h"
-#include "datasets/capture.h"
-#include "datasets/render.h"
+#include "datasets/formats/board.h"
+#include "datasets/formats/camera_yaml.h"
+#include "datasets/formats/capture.h"
+#include "datasets/synth/render.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
@@ -138,7 +138,7 @@ TEST(CalibCliTest, OneLineErrors) {
 }
 
 // Six views of a 6×5 tag36h11 grid (40 mm tags, 10 mm gaps) on a white plate, rendered by
-// datasets/render.h through a known pinhole K (tests/pipeline/calib_apriltag_grid_test.cc has
+// datasets/synth/render.h through a known pinhole K (tests/pipeline/calib_apriltag_grid_test.cc has
 // the full accuracy test; this one checks the command's plumbing).
 struct TagViews {
   CameraIntrinsics camera;

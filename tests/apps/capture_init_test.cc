@@ -11,10 +11,10 @@
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>
 
-#include "datasets/capture.h"
-#include "datasets/imu_csv.h"
-#include "datasets/imu_import.h"
-#include "datasets/result.h"
+#include "datasets/formats/capture.h"
+#include "datasets/formats/imu_csv.h"
+#include "datasets/formats/imu_import.h"
+#include "datasets/formats/result.h"
 #include "inertial/xsens_mtm.h"
 #include "test_util.h"
 

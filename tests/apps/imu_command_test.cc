@@ -8,7 +8,7 @@
 #include <random>
 
 #include "core/npy.h"
-#include "datasets/imu_csv.h"
+#include "datasets/formats/imu_csv.h"
 #include "inertial/xsens_mtm.h"
 #include "test_util.h"
 

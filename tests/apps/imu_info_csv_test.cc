@@ -5,7 +5,7 @@
 
 #include <cmath>
 
-#include "datasets/imu_csv.h"
+#include "datasets/formats/imu_csv.h"
 #include "test_util.h"
 
 namespace vipcap {

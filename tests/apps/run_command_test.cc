@@ -4,7 +4,7 @@
 
 #include <filesystem>
 
-#include "datasets/result.h"
+#include "datasets/formats/result.h"
 #include "test_util.h"
 
 namespace vipcap {

@@ -7,7 +7,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 
-#include "datasets/result.h"
+#include "datasets/formats/result.h"
 #include "test_util.h"
 
 namespace vipcap {

@@ -4,8 +4,8 @@
 
 #include <filesystem>
 
-#include "datasets/capture.h"
-#include "datasets/result.h"
+#include "datasets/formats/capture.h"
+#include "datasets/formats/result.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;

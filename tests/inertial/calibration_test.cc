@@ -39,7 +39,7 @@ std::string ErrorOf(const std::function<void()>& f) {
 
 // ---- A synthetic recording -------------------------------------------------------------------
 //
-// The same generative model as datasets/synth.h (which this layer may not include):
+// The same generative model as datasets/synth/synth.h (which this layer may not include):
 //   global_from_sensor(t)   = global_from_bone(t) · bone_from_sensor
 //   inertial_from_sensor(t) = global_from_inertialᵀ · global_from_sensor(t) · Exp(n_k)
 //   acc_in_sensor(t)        = global_from_sensor(t)ᵀ · (p̈(t) − g_in_global) + b + e_k

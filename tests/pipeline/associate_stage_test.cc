@@ -14,7 +14,7 @@
 
 #include "core/error.h"
 #include "core/file_util.h"
-#include "datasets/synth.h"
+#include "datasets/synth/synth.h"
 #include "pipeline/inertial_stage.h"
 #include "pipeline/vision_accuracy.h"
 #include "tests/test_util.h"

@@ -1,5 +1,5 @@
 // Camera intrinsics from an AprilTag grid (calib/camera_calibration.h, board kAprilTagGrid) on
-// views rendered by datasets/render.h: a 6×5 tag36h11 grid (datasets/board.h MakeGridBoard) on
+// views rendered by datasets/synth/render.h: a 6×5 tag36h11 grid (datasets/formats/board.h MakeGridBoard) on
 // a white plate, seen through a known K with mild barrel distortion from 8 poses, plus one
 // view with the board partly out of the frame (used: partial boards are the point of tag grids)
 // and one with the board almost entirely out of the frame (rejected, with the reason). Here in
@@ -12,9 +12,9 @@
 #include <opencv2/imgproc.hpp>
 
 #include "calib/camera_calibration.h"
-#include "datasets/board.h"
-#include "datasets/camera_yaml.h"
-#include "datasets/render.h"
+#include "datasets/formats/board.h"
+#include "datasets/formats/camera_yaml.h"
+#include "datasets/synth/render.h"
 #include "test_util.h"
 
 namespace vipcap {

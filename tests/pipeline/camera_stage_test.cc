@@ -1,4 +1,4 @@
-// The camera stage on a synthetic capture with rendered AprilTag boards (datasets/synth.h):
+// The camera stage on a synthetic capture with rendered AprilTag boards (datasets/synth/synth.h):
 // trajectory vs the reference cam_from_world, masked frames, the trajectory file round trip.
 #include <gtest/gtest.h>
 
@@ -12,11 +12,11 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
-#include "datasets/board.h"
-#include "datasets/capture.h"
-#include "datasets/evaluation.h"
-#include "datasets/result.h"
-#include "datasets/synth.h"
+#include "datasets/formats/board.h"
+#include "datasets/formats/capture.h"
+#include "datasets/eval/evaluation.h"
+#include "datasets/formats/result.h"
+#include "datasets/synth/synth.h"
 #include "pipeline/camera_stage.h"
 #include "pipeline/camera_trajectory_io.h"
 #include "test_util.h"
@@ -65,7 +65,7 @@ TEST_F(CameraStageTest, AprilTagTrajectoryMatchesReference) {
   ASSERT_EQ(static_cast<int>(ref.cam_poses.size()), t.num_frames());
   // The board corners are in the world frame: the trajectory is compared as is (no alignment).
   const UnalignedTrajectoryError direct = CompareUnaligned(t, ref.cam_poses);
-  // For reference, SE(3)-aligned (datasets/evaluation.h). Over a 2 s arc the Umeyama rotation
+  // For reference, SE(3)-aligned (datasets/eval/evaluation.h). Over a 2 s arc the Umeyama rotation
   // fitted to mm-level centre noise tilts by ~0.5 deg, which lands in every orientation: this
   // is an artefact of aligning a short trajectory, so only its ATE is asserted.
   const CameraTrajectoryMetrics m = CameraTrajectoryError(

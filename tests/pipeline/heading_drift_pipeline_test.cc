@@ -12,9 +12,9 @@
 
 #include "body/builtin_model.h"
 #include "core/file_util.h"
-#include "datasets/evaluate_result.h"
-#include "datasets/result.h"
-#include "datasets/synth.h"
+#include "datasets/eval/evaluate_result.h"
+#include "datasets/formats/result.h"
+#include "datasets/synth/synth.h"
 #include "pipeline/run_pipeline.h"
 #include "tests/pipeline/small_capture.h"
 #include "tests/test_util.h"

@@ -9,7 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/file_util.h"
-#include "datasets/synth.h"
+#include "datasets/synth/synth.h"
 #include "pipeline/run_pipeline.h"
 #include "tests/pipeline/small_capture.h"
 #include "tests/test_util.h"

@@ -3,7 +3,7 @@
 
 #include <cstdint>
 
-#include "datasets/synth.h"
+#include "datasets/synth/synth.h"
 
 namespace vipcap::testing {
 

@@ -1,4 +1,4 @@
-// End-to-end test of fusion/time_offset.h on synthetic captures (datasets/synth.h) with a known
+// End-to-end test of fusion/time_offset.h on synthetic captures (datasets/synth/synth.h) with a known
 // video_time_offset_s: the IMU CSV as written and read back (orientations only: the angular
 // speed needs no calibration) and the 2D detections of the synth's keypoint model (realistic
 // noise, misses, outliers, left/right swaps, occlusion; no image is rendered), through
@@ -21,10 +21,10 @@
 #include "body/builtin_model.h"
 #include "core/npy.h"
 #include "core/rotation.h"
-#include "datasets/builtin_motions.h"
-#include "datasets/imu_csv.h"
-#include "datasets/motion.h"
-#include "datasets/synth.h"
+#include "datasets/mocap/builtin_motions.h"
+#include "datasets/formats/imu_csv.h"
+#include "datasets/mocap/motion.h"
+#include "datasets/synth/synth.h"
 #include "fusion/time_offset.h"
 #include "pipeline/associate_stage.h"
 #include "tests/test_util.h"

@@ -12,8 +12,8 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
-#include "datasets/capture.h"
-#include "datasets/result.h"
+#include "datasets/formats/capture.h"
+#include "datasets/formats/result.h"
 #include "pipeline/camera_stage.h"
 #include "tests/test_util.h"
 

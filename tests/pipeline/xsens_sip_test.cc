@@ -10,8 +10,8 @@
 
 #include "body/builtin_model.h"
 #include "core/rotation.h"
-#include "datasets/capture.h"
-#include "datasets/imu_csv.h"
+#include "datasets/formats/capture.h"
+#include "datasets/formats/imu_csv.h"
 #include "inertial/imu_resample.h"
 #include "inertial/xsens_mtm.h"
 #include "pipeline/inertial_stage.h"

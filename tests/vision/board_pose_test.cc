@@ -24,7 +24,7 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 
 // A rows × cols grid of tags in the z = 0 plane of F^W (x right, y down, z into the board), tag
-// centres at ((c + ½) pitch, (r + ½) pitch), corners in libapriltag's order (datasets/board.h):
+// centres at ((c + ½) pitch, (r + ½) pitch), corners in libapriltag's order (datasets/formats/board.h):
 // centre + (−s/2, +s/2), (+s/2, +s/2), (+s/2, −s/2), (−s/2, −s/2). Ids row-major from first_id.
 BoardLayout GridLayout(int rows, int cols, double size, double spacing, int first_id = 0) {
   BoardLayout layout;
