@@ -357,89 +357,87 @@ CameraCalibrationResult CalibrateCameraFromImages(const std::vector<std::string>
   return CalibrateCamera(views, options, progress);
 }
 
-CameraCalibrationResult CalibrateCamera(const std::vector<CalibrationImage>& inputs,
-                                        const CameraCalibrationOptions& options,
-                                        const CalibrationProgress& progress) {
-  std::string problem;
-  VIPCAP_CHECK(options.Check(&problem), "invalid calibration options: ", problem);
-  VIPCAP_CHECK(!inputs.empty(), "no calibration images");
-  const bool tags = options.board == CalibrationBoardKind::kAprilTagGrid;
-  const CalibrationTagLayout layout = tags ? AprilTagBoardLayout(options) : CalibrationTagLayout();
-  std::unique_ptr<AprilTagDetector> detector;
-  if (tags) {
-    AprilTagDetectorOptions d;
-    d.family = options.tag_family;
-    d.decimate = 1.0;  // full resolution: corner accuracy matters more than speed here
-    d.refine = true;
-    detector = std::make_unique<AprilTagDetector>(d);
-  }
-  std::vector<Eigen::Vector3d> chessboard;
-  if (!tags) chessboard = ChessboardCornersInBoard(options);
-  std::map<std::string, FrameSource> videos;  // open videos, read in increasing frame order
+namespace {
 
-  CameraCalibrationResult result;
-  cv::Size size;
-  std::string first_name;
-  const int total = static_cast<int>(inputs.size());
-  for (int k = 0; k < total; ++k) {
-    CalibrationView view;
-    view.path = inputs[k].path;
-    view.video_frame = inputs[k].video_frame;
-    view.name = inputs[k].name.empty() ? fs::path(view.path).filename().string() : inputs[k].name;
-    cv::Mat gray;
-    GrayImage frame;  // owns the pixels of a video frame while `gray` views them
-    if (view.video_frame >= 0) {
-      auto it = videos.find(view.path);
-      if (it == videos.end()) {
-        it = videos.emplace(view.path, FrameSource::FromVideoFile(view.path)).first;
-      }
-      frame = it->second.ReadGrayOrThrow(view.video_frame);  // InputError naming file + frame
-      gray = cv::Mat(frame.height, frame.width, CV_8UC1, frame.pixels.data());
-    } else {
-      try {
-        gray = cv::imread(view.path, cv::IMREAD_GRAYSCALE);
-      } catch (const cv::Exception& e) {
-        throw InputError(view.path, "cannot decode the image: ", e.msg);
-      }
-      if (gray.empty()) throw InputError(view.path, "cannot read or decode this image");
-    }
-    if (k == 0) {
-      size = gray.size();
-      first_name = view.video_frame >= 0 ? view.name : view.path;
-    } else if (gray.size() != size) {
-      throw InputError(view.video_frame >= 0 ? view.name : view.path, "image is ", gray.cols,
-                       "×", gray.rows, " px but ", first_name, " is ", size.width, "×",
-                       size.height,
-                       ": all calibration images must come from one camera at one resolution");
-    }
+// What finds the board in a view: the AprilTag grid's detector and layout, or the chessboard.
+struct BoardFinder {
+  explicit BoardFinder(const CameraCalibrationOptions& options)
+      : tags(options.board == CalibrationBoardKind::kAprilTagGrid) {
     if (tags) {
-      view.num_tags = DetectAprilTagBoard(gray, layout, detector.get(), &view);
-      if (view.num_tags >= options.min_tags) {
-        view.board_found = true;
-      } else {
-        view.rejection = view.num_tags == 0
-                             ? StrCat("no ", options.tag_family, " tag of the board found")
-                             : StrCat(view.num_tags, " of ", layout.size(),
-                                      " tags found, need ", options.min_tags);
-        view.corners_in_image.clear();
-        view.corners_in_board.clear();
-      }
+      layout = AprilTagBoardLayout(options);
+      AprilTagDetectorOptions d;
+      d.family = options.tag_family;
+      d.decimate = 1.0;  // full resolution: corner accuracy matters more than speed here
+      d.refine = true;
+      detector = std::make_unique<AprilTagDetector>(d);
     } else {
-      std::vector<cv::Point2f> corners;
-      if (DetectChessboard(gray, options, &corners)) {
-        view.board_found = true;
-        for (const cv::Point2f& c : corners) view.corners_in_image.emplace_back(c.x, c.y);
-        view.corners_in_board = chessboard;
-      } else {
-        view.rejection = StrCat("no ", options.cols, "×", options.rows, " chessboard found");
-      }
+      chessboard = ChessboardCornersInBoard(options);
     }
-    result.views.push_back(std::move(view));
-    if (progress) progress(k, total, result.views.back());
   }
-  result.image_width = size.width;
-  result.image_height = size.height;
+  bool tags;
+  CalibrationTagLayout layout;
+  std::unique_ptr<AprilTagDetector> detector;
+  std::vector<Eigen::Vector3d> chessboard;
+};
 
+// One view's grey image: a video frame (`frame` owns its pixels) or an image file.
+cv::Mat ReadCalibrationGray(const CalibrationView& view, std::map<std::string, FrameSource>* videos_in,
+                            GrayImage* frame_out) {
+  std::map<std::string, FrameSource>& videos = *videos_in;
+  GrayImage& frame = *frame_out;
+  cv::Mat gray;
+  if (view.video_frame >= 0) {
+    auto it = videos.find(view.path);
+    if (it == videos.end()) {
+      it = videos.emplace(view.path, FrameSource::FromVideoFile(view.path)).first;
+    }
+    frame = it->second.ReadGrayOrThrow(view.video_frame);  // InputError naming file + frame
+    gray = cv::Mat(frame.height, frame.width, CV_8UC1, frame.pixels.data());
+  } else {
+    try {
+      gray = cv::imread(view.path, cv::IMREAD_GRAYSCALE);
+    } catch (const cv::Exception& e) {
+      throw InputError(view.path, "cannot decode the image: ", e.msg);
+    }
+    if (gray.empty()) throw InputError(view.path, "cannot read or decode this image");
+  }
+  return gray;
+}
+
+// The board's corners in one view, or the reason it was rejected.
+void FindBoard(const cv::Mat& gray, const CameraCalibrationOptions& options, BoardFinder* finder,
+               CalibrationView* view_out) {
+  CalibrationView& view = *view_out;
+  const bool tags = finder->tags;
+  const CalibrationTagLayout& layout = finder->layout;
+  if (tags) {
+    view.num_tags = DetectAprilTagBoard(gray, layout, finder->detector.get(), &view);
+    if (view.num_tags >= options.min_tags) {
+      view.board_found = true;
+    } else {
+      view.rejection = view.num_tags == 0
+                           ? StrCat("no ", options.tag_family, " tag of the board found")
+                           : StrCat(view.num_tags, " of ", layout.size(),
+                                    " tags found, need ", options.min_tags);
+      view.corners_in_image.clear();
+      view.corners_in_board.clear();
+    }
+  } else {
+    std::vector<cv::Point2f> corners;
+    if (DetectChessboard(gray, options, &corners)) {
+      view.board_found = true;
+      for (const cv::Point2f& c : corners) view.corners_in_image.emplace_back(c.x, c.y);
+      view.corners_in_board = finder->chessboard;
+    } else {
+      view.rejection = StrCat("no ", options.cols, "×", options.rows, " chessboard found");
+    }
+  }
+}
+
+// Too few views with the board: one error that names the rejected images and why.
+void CheckEnoughViews(const CameraCalibrationResult& result, const CameraCalibrationOptions& options,
+                      int total) {
+  const bool tags = options.board == CalibrationBoardKind::kAprilTagGrid;
   const int used = result.num_used();
   if (used < options.min_views) {
     const std::vector<std::string> rejected = result.RejectedNames();
@@ -459,9 +457,13 @@ CameraCalibrationResult CalibrateCamera(const std::vector<CalibrationImage>& inp
                        JoinNames(rejected),
                        " (--cols/--rows count inner corners: a board of 10×7 squares has 9×6)"));
   }
+}
 
-  std::vector<std::vector<cv::Point3f>> object_points;
-  std::vector<std::vector<cv::Point2f>> image_points;
+// The corners of every view with the board, as cv::calibrateCamera takes them.
+void CornerLists(const CameraCalibrationResult& result, std::vector<std::vector<cv::Point3f>>* object_points_out,
+                 std::vector<std::vector<cv::Point2f>>* image_points_out) {
+  std::vector<std::vector<cv::Point3f>>& object_points = *object_points_out;
+  std::vector<std::vector<cv::Point2f>>& image_points = *image_points_out;
   for (const CalibrationView& v : result.views) {
     if (!v.board_found) continue;
     std::vector<cv::Point3f> obj;
@@ -476,7 +478,71 @@ CameraCalibrationResult CalibrateCamera(const std::vector<CalibrationImage>& inp
     }
     image_points.push_back(std::move(pts));
   }
+}
 
+// Each used view's RMS and board pose from cv::calibrateCamera's outputs.
+void FillViewPoses(const cv::Mat& per_view, const std::vector<cv::Mat>& rvecs,
+                   const std::vector<cv::Mat>& tvecs, CameraCalibrationResult* result_out) {
+  CameraCalibrationResult& result = *result_out;
+  int u = 0;
+  for (CalibrationView& v : result.views) {
+    if (!v.board_found) continue;
+    v.rms_px = per_view.at<double>(u);
+    cv::Mat rot;
+    cv::Rodrigues(rvecs[u], rot);
+    Eigen::Matrix3d r;
+    for (int a = 0; a < 3; ++a) {
+      for (int b = 0; b < 3; ++b) r(a, b) = rot.at<double>(a, b);
+    }
+    v.cam_from_board.linear() = r;
+    v.cam_from_board.translation() << tvecs[u].at<double>(0), tvecs[u].at<double>(1),
+        tvecs[u].at<double>(2);
+    ++u;
+  }
+}
+
+}  // namespace
+
+CameraCalibrationResult CalibrateCamera(const std::vector<CalibrationImage>& inputs,
+                                        const CameraCalibrationOptions& options,
+                                        const CalibrationProgress& progress) {
+  std::string problem;
+  VIPCAP_CHECK(options.Check(&problem), "invalid calibration options: ", problem);
+  VIPCAP_CHECK(!inputs.empty(), "no calibration images");
+  BoardFinder finder(options);
+  std::map<std::string, FrameSource> videos;  // open videos, read in increasing frame order
+
+  CameraCalibrationResult result;
+  cv::Size size;
+  std::string first_name;
+  const int total = static_cast<int>(inputs.size());
+  for (int k = 0; k < total; ++k) {
+    CalibrationView view;
+    view.path = inputs[k].path;
+    view.video_frame = inputs[k].video_frame;
+    view.name = inputs[k].name.empty() ? fs::path(view.path).filename().string() : inputs[k].name;
+    GrayImage frame;  // owns the pixels of a video frame while `gray` views them
+    const cv::Mat gray = ReadCalibrationGray(view, &videos, &frame);
+    if (k == 0) {
+      size = gray.size();
+      first_name = view.video_frame >= 0 ? view.name : view.path;
+    } else if (gray.size() != size) {
+      throw InputError(view.video_frame >= 0 ? view.name : view.path, "image is ", gray.cols,
+                       "×", gray.rows, " px but ", first_name, " is ", size.width, "×",
+                       size.height,
+                       ": all calibration images must come from one camera at one resolution");
+    }
+    FindBoard(gray, options, &finder, &view);
+    result.views.push_back(std::move(view));
+    if (progress) progress(k, total, result.views.back());
+  }
+  result.image_width = size.width;
+  result.image_height = size.height;
+  CheckEnoughViews(result, options, total);
+  const int used = result.num_used();
+  std::vector<std::vector<cv::Point3f>> object_points;
+  std::vector<std::vector<cv::Point2f>> image_points;
+  CornerLists(result, &object_points, &image_points);
   // With CALIB_FIX_ASPECT_RATIO OpenCV keeps the input's fx/fy: identity means fx = fy.
   cv::Mat k = cv::Mat::eye(3, 3, CV_64F);
   cv::Mat dist = cv::Mat::zeros(1, 5, CV_64F);
@@ -510,21 +576,7 @@ CameraCalibrationResult CalibrateCamera(const std::vector<CalibrationImage>& inp
   }
   result.rms_px = rms;
 
-  int u = 0;
-  for (CalibrationView& v : result.views) {
-    if (!v.board_found) continue;
-    v.rms_px = per_view.at<double>(u);
-    cv::Mat rot;
-    cv::Rodrigues(rvecs[u], rot);
-    Eigen::Matrix3d r;
-    for (int a = 0; a < 3; ++a) {
-      for (int b = 0; b < 3; ++b) r(a, b) = rot.at<double>(a, b);
-    }
-    v.cam_from_board.linear() = r;
-    v.cam_from_board.translation() << tvecs[u].at<double>(0), tvecs[u].at<double>(1),
-        tvecs[u].at<double>(2);
-    ++u;
-  }
+  FillViewPoses(per_view, rvecs, tvecs, &result);
   return result;
 }
 

@@ -403,9 +403,11 @@ void WriteResult(const std::string& path, const Result& r) {
 
 Result ReadResult(const std::string& path) { return ResultFromArrays(ReadNpz(path)); }
 
-Result ResultFromArrays(const NpzFile& npz) {
-  const Reader in(npz);
-  Result r;
+namespace {
+
+// The 3DPW keys every result has: version, sequence, genders, frame ids.
+void ReadResultHeader(const Reader& in, Result* r_out) {
+  Result& r = *r_out;
   if (in.Has("vipcap_version")) {
     const std::vector<int64_t> v = in.Ints("vipcap_version");
     if (v.size() != 1 || v[0] != kResultFormatVersion) {
@@ -427,16 +429,16 @@ Result ResultFromArrays(const NpzFile& npz) {
     in.Fail("genders", StrCat("shape ", ShapeText(genders.shape), ", expected (P,)"));
   }
   r.genders = in.Strings("genders");
-  const int64_t p = static_cast<int64_t>(r.genders.size());
   const NpyArray& ids = in.At("img_frame_ids");
   if (ids.shape.size() != 1) {
     in.Fail("img_frame_ids", StrCat("shape ", ShapeText(ids.shape), ", expected (N,)"));
   }
   r.img_frame_ids = in.Ints("img_frame_ids");
-  const int64_t n = static_cast<int64_t>(r.img_frame_ids.size());
-  const NpyArray& p60 = in.Shaped("poses_60Hz", {p, -1, kSmplNumPoseParams}, "(P, M, 72)");
-  const int64_t m = p60.shape[1];
+}
 
+// betas, poses and translations at both rates, joint positions (P persons, N frames, M at 60 Hz).
+void ReadResultBodies(const Reader& in, int64_t p, int64_t n, int64_t m, Result* r_out) {
+  Result& r = *r_out;
   const NpyArray& betas = in.Shaped("betas", {p, -1}, "(P, B)");
   r.betas.resize(p, betas.shape[1]);
   {
@@ -451,35 +453,43 @@ Result ResultFromArrays(const NpzFile& npz) {
   r.trans_60Hz = in.Unstack<RowMatrixX3d>("trans_60Hz", p, m, 3, "(P, M, 3)");
   r.joint_positions =
       in.Unstack<JointPositionMatrix>("jointPositions", p, n, 3 * kSmplNumJoints, "(P, N, 72)");
-  {
-    in.Shaped("cam_poses", {n, 4, 4}, "(N, 4, 4)");
-    const std::vector<double> v = in.Doubles("cam_poses");
-    r.cam_poses.resize(n);
+}
+
+// cam_poses (N × 4 × 4) and cam_intrinsics.
+void ReadResultCamera(const Reader& in, int64_t n, Result* r) {
+  in.Shaped("cam_poses", {n, 4, 4}, "(N, 4, 4)");
+  const std::vector<double> v = in.Doubles("cam_poses");
+  r->cam_poses.resize(n);
+  for (int64_t f = 0; f < n; ++f) {
+    for (int a = 0; a < 4; ++a) {
+      for (int b = 0; b < 4; ++b) r->cam_poses[f](a, b) = v[(f * 4 + a) * 4 + b];
+    }
+  }
+  in.Shaped("cam_intrinsics", {3, 3}, "(3, 3)");
+  const std::vector<double> k = in.Doubles("cam_intrinsics");
+  for (int a = 0; a < 3; ++a) {
+    for (int b = 0; b < 3; ++b) r->cam_intrinsics(a, b) = k[a * 3 + b];
+  }
+}
+
+// poses2d (P × N × 3 × 18).
+void ReadResultPoses2d(const Reader& in, int64_t p, int64_t n, Result* r) {
+  in.Shaped("poses2d", {p, n, 3, kPw3dNumKeypoints}, "(P, N, 3, 18)");
+  const std::vector<double> v = in.Doubles("poses2d");
+  r->poses2d.assign(p, std::vector<Pw3dKeypoints>(n));
+  size_t at = 0;
+  for (int64_t i = 0; i < p; ++i) {
     for (int64_t f = 0; f < n; ++f) {
-      for (int a = 0; a < 4; ++a) {
-        for (int b = 0; b < 4; ++b) r.cam_poses[f](a, b) = v[(f * 4 + a) * 4 + b];
-      }
-    }
-    in.Shaped("cam_intrinsics", {3, 3}, "(3, 3)");
-    const std::vector<double> k = in.Doubles("cam_intrinsics");
-    for (int a = 0; a < 3; ++a) {
-      for (int b = 0; b < 3; ++b) r.cam_intrinsics(a, b) = k[a * 3 + b];
-    }
-  }
-  {
-    in.Shaped("poses2d", {p, n, 3, kPw3dNumKeypoints}, "(P, N, 3, 18)");
-    const std::vector<double> v = in.Doubles("poses2d");
-    r.poses2d.assign(p, std::vector<Pw3dKeypoints>(n));
-    size_t at = 0;
-    for (int64_t i = 0; i < p; ++i) {
-      for (int64_t f = 0; f < n; ++f) {
-        for (int c = 0; c < 3; ++c) {
-          for (int j = 0; j < kPw3dNumKeypoints; ++j) r.poses2d[i][f](c, j) = v[at++];
-        }
+      for (int c = 0; c < 3; ++c) {
+        for (int j = 0; j < kPw3dNumKeypoints; ++j) r->poses2d[i][f](c, j) = v[at++];
       }
     }
   }
-  r.campose_valid = in.Mask("campose_valid", p, n);
+}
+
+// The optional clothed shape keys.
+void ReadResultClothed(const Reader& in, int64_t p, Result* r_out) {
+  Result& r = *r_out;
   if (in.Has("betas_clothed")) {
     const NpyArray& bc = in.Shaped("betas_clothed", {p, -1}, "(P, B)");
     const std::vector<double> v = in.Doubles("betas_clothed");
@@ -493,9 +503,12 @@ Result ResultFromArrays(const NpzFile& npz) {
     r.v_template_clothed =
         in.Unstack<RowMatrixX3d>("v_template_clothed", p, vt.shape[1], 3, "(P, V, 3)");
   }
+}
 
-  // vipcap extras.
-  int64_t s = 0;
+// vipcap_sensor_names (P × S, empty strings pad); *s: S; per person its sensor count.
+std::vector<int> ReadResultSensorNames(const Reader& in, int64_t p, int64_t* s_out, Result* r_out) {
+  Result& r = *r_out;
+  int64_t& s = *s_out;
   std::vector<int> num_sensors(p, 0);
   if (in.Has("vipcap_sensor_names")) {
     const NpyArray& names = in.Shaped("vipcap_sensor_names", {p, -1}, "(P, S)");
@@ -519,38 +532,48 @@ Result ResultFromArrays(const NpzFile& npz) {
       num_sensors[i] = static_cast<int>(r.sensor_names[i].size());
     }
   }
-  auto rotations = [&](const std::string& key) {
-    if (!in.Has("vipcap_sensor_names")) in.Fail(key, "needs vipcap_sensor_names");
-    in.Shaped(key, {p, s, 3, 3}, "(P, S, 3, 3)");
-    const std::vector<double> v = in.Doubles(key);
-    std::vector<std::vector<Eigen::Matrix3d>> out(p);
-    for (int64_t i = 0; i < p; ++i) {
-      out[i].resize(num_sensors[i]);
-      for (int j = 0; j < num_sensors[i]; ++j) {
-        for (int a = 0; a < 3; ++a) {
-          for (int b = 0; b < 3; ++b) out[i][j](a, b) = v[((i * s + j) * 3 + a) * 3 + b];
-        }
-      }
-    }
-    return out;
-  };
-  if (in.Has("vipcap_global_from_inertial")) {
-    r.global_from_inertial = rotations("vipcap_global_from_inertial");
-  }
-  if (in.Has("vipcap_bone_from_sensor")) r.bone_from_sensor = rotations("vipcap_bone_from_sensor");
-  if (in.Has("vipcap_heading_drift")) {
-    if (!in.Has("vipcap_sensor_names"))
-      in.Fail("vipcap_heading_drift", "needs vipcap_sensor_names");
-    in.Shaped("vipcap_heading_drift", {p, s, m}, "(P, S, M)");
-    const std::vector<double> v = in.Doubles("vipcap_heading_drift");
-    r.heading_drift.resize(p);
-    for (int64_t i = 0; i < p; ++i) {
-      r.heading_drift[i].resize(num_sensors[i], m);
-      for (int j = 0; j < num_sensors[i]; ++j) {
-        for (int64_t f = 0; f < m; ++f) r.heading_drift[i](j, f) = v[(i * s + j) * m + f];
+  return num_sensors;
+}
+
+// A (P, S, 3, 3) per-sensor rotation key.
+std::vector<std::vector<Eigen::Matrix3d>> ReadResultRotations(const Reader& in, const std::string& key,
+                                                              int64_t p, int64_t s,
+                                                              const std::vector<int>& num_sensors) {
+  if (!in.Has("vipcap_sensor_names")) in.Fail(key, "needs vipcap_sensor_names");
+  in.Shaped(key, {p, s, 3, 3}, "(P, S, 3, 3)");
+  const std::vector<double> v = in.Doubles(key);
+  std::vector<std::vector<Eigen::Matrix3d>> out(p);
+  for (int64_t i = 0; i < p; ++i) {
+    out[i].resize(num_sensors[i]);
+    for (int j = 0; j < num_sensors[i]; ++j) {
+      for (int a = 0; a < 3; ++a) {
+        for (int b = 0; b < 3; ++b) out[i][j](a, b) = v[((i * s + j) * 3 + a) * 3 + b];
       }
     }
   }
+  return out;
+}
+
+// vipcap_heading_drift (P × S × M).
+void ReadResultHeadingDrift(const Reader& in, int64_t p, int64_t s, int64_t m,
+                            const std::vector<int>& num_sensors, Result* r_out) {
+  Result& r = *r_out;
+  if (!in.Has("vipcap_sensor_names"))
+    in.Fail("vipcap_heading_drift", "needs vipcap_sensor_names");
+  in.Shaped("vipcap_heading_drift", {p, s, m}, "(P, S, M)");
+  const std::vector<double> v = in.Doubles("vipcap_heading_drift");
+  r.heading_drift.resize(p);
+  for (int64_t i = 0; i < p; ++i) {
+    r.heading_drift[i].resize(num_sensors[i], m);
+    for (int j = 0; j < num_sensors[i]; ++j) {
+      for (int64_t f = 0; f < m; ++f) r.heading_drift[i](j, f) = v[(i * s + j) * m + f];
+    }
+  }
+}
+
+// vipcap_residual_names (R,) with vipcap_residual_stats (P × R): both or neither.
+void ReadResultResidualStats(const Reader& in, int64_t p, Result* r_out) {
+  Result& r = *r_out;
   if (in.Has("vipcap_residual_names") != in.Has("vipcap_residual_stats")) {
     in.Fail(in.Has("vipcap_residual_names") ? "vipcap_residual_names" : "vipcap_residual_stats",
             "vipcap_residual_names and vipcap_residual_stats come together");
@@ -569,6 +592,35 @@ Result ResultFromArrays(const NpzFile& npz) {
       for (int64_t k = 0; k < nr; ++k) r.residual_stats(i, k) = v[i * nr + k];
     }
   }
+}
+
+}  // namespace
+
+Result ResultFromArrays(const NpzFile& npz) {
+  const Reader in(npz);
+  Result r;
+  ReadResultHeader(in, &r);
+  const int64_t p = static_cast<int64_t>(r.genders.size());
+  const int64_t n = static_cast<int64_t>(r.img_frame_ids.size());
+  const NpyArray& p60 = in.Shaped("poses_60Hz", {p, -1, kSmplNumPoseParams}, "(P, M, 72)");
+  const int64_t m = p60.shape[1];
+  ReadResultBodies(in, p, n, m, &r);
+  ReadResultCamera(in, n, &r);
+  ReadResultPoses2d(in, p, n, &r);
+  r.campose_valid = in.Mask("campose_valid", p, n);
+  ReadResultClothed(in, p, &r);
+
+  // vipcap extras.
+  int64_t s = 0;
+  const std::vector<int> num_sensors = ReadResultSensorNames(in, p, &s, &r);
+  if (in.Has("vipcap_global_from_inertial")) {
+    r.global_from_inertial = ReadResultRotations(in, "vipcap_global_from_inertial", p, s, num_sensors);
+  }
+  if (in.Has("vipcap_bone_from_sensor")) {
+    r.bone_from_sensor = ReadResultRotations(in, "vipcap_bone_from_sensor", p, s, num_sensors);
+  }
+  if (in.Has("vipcap_heading_drift")) ReadResultHeadingDrift(in, p, s, m, num_sensors, &r);
+  ReadResultResidualStats(in, p, &r);
   if (in.Has("vipcap_frame_valid")) r.frame_valid = in.Mask("vipcap_frame_valid", p, n);
   if (in.Has("vipcap_joint_std")) {
     r.joint_std = in.Unstack<JointPositionMatrix>("vipcap_joint_std", p, n, 3 * kSmplNumJoints,

@@ -222,93 +222,114 @@ std::string StatusText(FrameStatus s) {
   return "";
 }
 
-// Draws one frame's overlay onto `image` (BGR).
-void DrawOverlayFrame(cv::Mat* image, const Result& r, int i,
-                      const std::vector<const BodyModel*>& models, const Camera& cam,
-                      const OverlayOptions& o) {
+// The persons drawn at one frame and their projected fitted joints.
+struct FrameBodies {
+  std::vector<char> body;                            // per person: a body is drawn
+  std::vector<std::vector<Eigen::Vector2d>> joints;  // [person][joint] pixels
+  std::vector<std::vector<char>> joint_ok;           // ... in front of the camera, drawable
+};
+
+FrameBodies ProjectBodies(const Result& r, int i, const Camera& cam, const cv::Size& size,
+                          double min_confidence) {
+  const int P = r.num_persons();
+  FrameBodies b;
+  b.body.resize(P);
+  for (int p = 0; p < P; ++p) {
+    const FrameStatus s = StatusOf(r, p, i, min_confidence);
+    b.body[p] = s != FrameStatus::kNoCamera && s != FrameStatus::kInvalid && HasFiniteBody(r, p, i);
+  }
+  b.joints.assign(P, std::vector<Eigen::Vector2d>(kSmplNumJoints));
+  b.joint_ok.assign(P, std::vector<char>(kSmplNumJoints, 0));
+  for (int p = 0; p < P; ++p) {
+    if (!b.body[p]) continue;
+    for (int j = 0; j < kSmplNumJoints; ++j) {
+      b.joint_ok[p][j] = cam.Project(ToCam(r.cam_poses[i], JointInWorld(r, p, i, j)),
+                                     &b.joints[p][j]) &&
+                         Drawable(b.joints[p][j], size);
+    }
+  }
+  return b;
+}
+
+// 1. Meshes of all persons, depth-sorted together (painter's algorithm, far to near), drawn
+// opaque into a layer that is then blended with mesh_alpha where it covers.
+void DrawMeshes(cv::Mat* image, const Result& r, int i, const std::vector<const BodyModel*>& models,
+                const Camera& cam, const std::vector<char>& body, const OverlayOptions& o) {
   const int P = r.num_persons();
   const cv::Size size = image->size();
-  // Which persons get a body at this frame.
-  std::vector<char> body(P);
+  std::vector<ShadedTriangle> triangles;
   for (int p = 0; p < P; ++p) {
-    const FrameStatus s = StatusOf(r, p, i, o.min_confidence);
-    body[p] = s != FrameStatus::kNoCamera && s != FrameStatus::kInvalid && HasFiniteBody(r, p, i);
-  }
-  // 1. Meshes of all persons, depth-sorted together (painter's algorithm, far to near), drawn
-  // opaque into a layer that is then blended with mesh_alpha where it covers.
-  if (o.draw_mesh && o.mesh_alpha > 0.0) {
-    std::vector<ShadedTriangle> triangles;
-    for (int p = 0; p < P; ++p) {
-      if (body[p] && models[p] != nullptr) {
-        CollectMeshTriangles(*models[p], r, p, i, cam, size, OverlayPersonColorBgr(p), &triangles);
-      }
-    }
-    if (!triangles.empty()) {
-      std::sort(triangles.begin(), triangles.end(),
-                [](const ShadedTriangle& a, const ShadedTriangle& b) { return a.depth > b.depth; });
-      cv::Mat layer = image->clone();
-      cv::Mat mask(size, CV_8UC1, cv::Scalar(0));
-      for (const ShadedTriangle& t : triangles) {
-        cv::fillConvexPoly(layer, t.corners.data(), 3, t.color, cv::LINE_8, kFillShift);
-        cv::fillConvexPoly(mask, t.corners.data(), 3, cv::Scalar(255), cv::LINE_8, kFillShift);
-      }
-      cv::Mat blended;
-      cv::addWeighted(layer, o.mesh_alpha, *image, 1.0 - o.mesh_alpha, 0.0, blended);
-      blended.copyTo(*image, mask);
+    if (body[p] && models[p] != nullptr) {
+      CollectMeshTriangles(*models[p], r, p, i, cam, size, OverlayPersonColorBgr(p), &triangles);
     }
   }
-  // Projected fitted joints.
-  std::vector<std::vector<Eigen::Vector2d>> joints(P, std::vector<Eigen::Vector2d>(kSmplNumJoints));
-  std::vector<std::vector<char>> joint_ok(P, std::vector<char>(kSmplNumJoints, 0));
+  if (!triangles.empty()) {
+    std::sort(triangles.begin(), triangles.end(),
+              [](const ShadedTriangle& a, const ShadedTriangle& b) { return a.depth > b.depth; });
+    cv::Mat layer = image->clone();
+    cv::Mat mask(size, CV_8UC1, cv::Scalar(0));
+    for (const ShadedTriangle& t : triangles) {
+      cv::fillConvexPoly(layer, t.corners.data(), 3, t.color, cv::LINE_8, kFillShift);
+      cv::fillConvexPoly(mask, t.corners.data(), 3, cv::Scalar(255), cv::LINE_8, kFillShift);
+    }
+    cv::Mat blended;
+    cv::addWeighted(layer, o.mesh_alpha, *image, 1.0 - o.mesh_alpha, 0.0, blended);
+    blended.copyTo(*image, mask);
+  }
+}
+
+// 2. Residual lines detection → matched fitted joint (under the skeleton).
+void DrawResidualLines(cv::Mat* image, const Result& r, int i, const FrameBodies& b,
+                       const OverlayOptions& o) {
+  const int P = r.num_persons();
+  const cv::Size size = image->size();
+  const std::vector<char>& body = b.body;
+  const auto& joints = b.joints;
+  const auto& joint_ok = b.joint_ok;
   for (int p = 0; p < P; ++p) {
     if (!body[p]) continue;
-    for (int j = 0; j < kSmplNumJoints; ++j) {
-      joint_ok[p][j] = cam.Project(ToCam(r.cam_poses[i], JointInWorld(r, p, i, j)),
-                                   &joints[p][j]) &&
-                       Drawable(joints[p][j], size);
+    const Pw3dKeypoints& kp = r.poses2d[p][i];
+    for (int k = 0; k < kPw3dNumKeypoints; ++k) {
+      const int j = KeypointToSmplJoint(KeypointFormat::kCoco18, k);
+      if (j < 0 || !(kp(2, k) > o.min_confidence) || !joint_ok[p][j]) continue;
+      const Eigen::Vector2d d = kp.col(k).head<2>();
+      if (!Drawable(d, size)) continue;
+      cv::line(*image, ToFixed(d), ToFixed(joints[p][j]), Tint(OverlayPersonColorBgr(p), 0.5), 1,
+               cv::LINE_AA, kFillShift);
     }
   }
-  // 2. Residual lines detection → matched fitted joint (under the skeleton).
-  if (o.draw_detections) {
-    for (int p = 0; p < P; ++p) {
-      if (!body[p]) continue;
-      const Pw3dKeypoints& kp = r.poses2d[p][i];
-      for (int k = 0; k < kPw3dNumKeypoints; ++k) {
-        const int j = KeypointToSmplJoint(KeypointFormat::kCoco18, k);
-        if (j < 0 || !(kp(2, k) > o.min_confidence) || !joint_ok[p][j]) continue;
-        const Eigen::Vector2d d = kp.col(k).head<2>();
-        if (!Drawable(d, size)) continue;
-        cv::line(*image, ToFixed(d), ToFixed(joints[p][j]), Tint(OverlayPersonColorBgr(p), 0.5), 1,
-                 cv::LINE_AA, kFillShift);
-      }
+}
+
+// 3. Detections: hollow squares in the tinted colour (keypoints below the threshold thinner).
+void DrawDetections(cv::Mat* image, const Result& r, int i, const OverlayOptions& o) {
+  const int P = r.num_persons();
+  const cv::Size size = image->size();
+  const int half = std::max(3, size.width / 213);
+  for (int p = 0; p < P; ++p) {
+    const Pw3dKeypoints& kp = r.poses2d[p][i];
+    const cv::Scalar tint = Tint(OverlayPersonColorBgr(p), 0.55);
+    for (int k = 0; k < kPw3dNumKeypoints; ++k) {
+      if (!(kp(2, k) > 0.0)) continue;
+      const Eigen::Vector2d d = kp.col(k).head<2>();
+      if (!d.allFinite() || !Drawable(d, size)) continue;
+      const cv::Point c(static_cast<int>(std::lround(d.x())), static_cast<int>(std::lround(d.y())));
+      const bool used = kp(2, k) > o.min_confidence;
+      cv::rectangle(*image, c - cv::Point(half + 1, half + 1), c + cv::Point(half + 1, half + 1),
+                    cv::Scalar(0, 0, 0), used ? 3 : 1, cv::LINE_8);
+      cv::rectangle(*image, c - cv::Point(half, half), c + cv::Point(half, half), tint,
+                    used ? 2 : 1, cv::LINE_8);
     }
   }
-  // 3. Detections: hollow squares in the tinted colour (keypoints below the threshold thinner).
-  if (o.draw_detections) {
-    const int half = std::max(3, size.width / 213);
-    for (int p = 0; p < P; ++p) {
-      const Pw3dKeypoints& kp = r.poses2d[p][i];
-      const cv::Scalar tint = Tint(OverlayPersonColorBgr(p), 0.55);
-      for (int k = 0; k < kPw3dNumKeypoints; ++k) {
-        if (!(kp(2, k) > 0.0)) continue;
-        const Eigen::Vector2d d = kp.col(k).head<2>();
-        if (!d.allFinite() || !Drawable(d, size)) continue;
-        const cv::Point c(static_cast<int>(std::lround(d.x())), static_cast<int>(std::lround(d.y())));
-        const bool used = kp(2, k) > o.min_confidence;
-        cv::rectangle(*image, c - cv::Point(half + 1, half + 1), c + cv::Point(half + 1, half + 1),
-                      cv::Scalar(0, 0, 0), used ? 3 : 1, cv::LINE_8);
-        cv::rectangle(*image, c - cv::Point(half, half), c + cv::Point(half, half), tint,
-                      used ? 2 : 1, cv::LINE_8);
-      }
-    }
-  }
-  // 4. Skeletons, on top: the fit is what is judged.
-  if (o.draw_skeleton) {
-    for (int p = 0; p < P; ++p) {
-      if (body[p]) DrawSkeleton(image, joints[p], joint_ok[p], OverlayPersonColorBgr(p));
-    }
-  }
-  // 5. Text: frame number, per person status/RMS at the top left, id at the head.
+}
+
+// 5. Text: frame number, per person status/RMS at the top left, id at the head.
+void DrawFrameText(cv::Mat* image, const Result& r, int i, const Camera& cam, const FrameBodies& b,
+                   const OverlayOptions& o) {
+  const int P = r.num_persons();
+  const cv::Size size = image->size();
+  const std::vector<char>& body = b.body;
+  const auto& joints = b.joints;
+  const auto& joint_ok = b.joint_ok;
   const double scale = std::max(0.45, size.height / 900.0);
   const int line_h = static_cast<int>(std::lround(32 * scale));
   PutOutlinedText(image, StrCat("frame ", i), cv::Point(8, line_h), scale, cv::Scalar(255, 255, 255));
@@ -332,6 +353,23 @@ void DrawOverlayFrame(cv::Mat* image, const Result& r, int i,
                       ToScalar(OverlayPersonColorBgr(p)));
     }
   }
+}
+
+// Draws one frame's overlay onto `image` (BGR).
+void DrawOverlayFrame(cv::Mat* image, const Result& r, int i,
+                      const std::vector<const BodyModel*>& models, const Camera& cam,
+                      const OverlayOptions& o) {
+  const FrameBodies b = ProjectBodies(r, i, cam, image->size(), o.min_confidence);
+  if (o.draw_mesh && o.mesh_alpha > 0.0) DrawMeshes(image, r, i, models, cam, b.body, o);
+  if (o.draw_detections) DrawResidualLines(image, r, i, b, o);
+  if (o.draw_detections) DrawDetections(image, r, i, o);
+  // 4. Skeletons, on top: the fit is what is judged.
+  if (o.draw_skeleton) {
+    for (int p = 0; p < r.num_persons(); ++p) {
+      if (b.body[p]) DrawSkeleton(image, b.joints[p], b.joint_ok[p], OverlayPersonColorBgr(p));
+    }
+  }
+  DrawFrameText(image, r, i, cam, b, o);
 }
 
 // "Nice" tick step (1, 2 or 5 × 10^k) for about `target` ticks over `range`.
@@ -493,51 +531,52 @@ void WriteOverlayVideo(const std::vector<std::string>& frame_paths, const Result
   }
 }
 
-void WriteResidualPlot(const Result& result, const std::string& out_path, bool quiet,
-                       double min_confidence) {
-  const std::vector<std::vector<double>> rms = PerFrameReprojectionRms(result, min_confidence);
-  const int P = result.num_persons();
-  const int N = result.num_frames();
-  const int W = kResidualPlotWidth, H = kResidualPlotHeight;
-  cv::Mat img(H, W, CV_8UC3, cv::Scalar(255, 255, 255));
-  const cv::Scalar black(0, 0, 0), grid(225, 225, 225), grey(120, 120, 120);
-  const auto font = cv::FONT_HERSHEY_SIMPLEX;
+namespace {
 
-  // Layout: plot area, then a status strip (one row per person) under it, legend on the right.
-  const int left = 80, right = W - 290, top = 50;
-  const int strip_row_h = 10;
-  const int strip_h = std::max(1, P) * strip_row_h;
+// The residual plot's layout: plot area, a status strip (one row per person) under it, the
+// legend on the right; the axes' ranges and the data → pixel maps.
+struct ResidualPlotLayout {
+  int W = kResidualPlotWidth, H = kResidualPlotHeight;
+  int left = 80, right = kResidualPlotWidth - 290, top = 50;
+  int strip_row_h = 10, bottom = 0, strip_top = 0;
+  double y_max = 10.0, y_step = 1.0, x_min = 0.0, x_max = 1.0;
+  bool clipped = false;  // values above y_max are drawn as triangles at the top edge
+  double X(double f) const { return left + (f - x_min) / (x_max - x_min) * (right - left); }
+  double Y(double v) const { return bottom - v / y_max * (bottom - top); }
+};
+
+// y range: [0, y_max]; an outlier far above the bulk is clipped (drawn at the top edge as a
+// triangle) so the bulk stays readable.
+ResidualPlotLayout PlotLayout(const std::vector<double>& all, int P, int N) {
+  ResidualPlotLayout l;
+  const int strip_h = std::max(1, P) * l.strip_row_h;
   const int x_label_h = 55;
-  const int bottom = H - x_label_h - strip_h - 12;  // bottom of the plot area
-  const int strip_top = bottom + 30;                // under the x tick labels
-
-  std::vector<double> all;
-  for (const auto& row : rms) {
-    for (double v : row) {
-      if (std::isfinite(v)) all.push_back(v);
-    }
-  }
-  // y range: [0, y_max]; an outlier far above the bulk is clipped (drawn at the top edge as a
-  // triangle) so the bulk stays readable.
+  l.bottom = l.H - x_label_h - strip_h - 12;  // bottom of the plot area
+  l.strip_top = l.bottom + 30;                // under the x tick labels
   double y_max = all.empty() ? 10.0 : *std::max_element(all.begin(), all.end());
-  bool clipped = false;
   if (!all.empty()) {
     const double q95 = Quantile(all, 0.95);
     if (y_max > 3.0 * q95 && q95 > 0.0) {
       y_max = 1.5 * q95;
-      clipped = true;
+      l.clipped = true;
     }
   }
   if (!(y_max > 0.0)) y_max = 1.0;
-  const double y_step = NiceStep(y_max, 6);
-  y_max = std::ceil(y_max / y_step) * y_step;
-  const double x_min = 0.0, x_max = std::max(1.0, static_cast<double>(N - 1));
-  auto X = [&](double f) { return left + (f - x_min) / (x_max - x_min) * (right - left); };
-  auto Y = [&](double v) { return bottom - v / y_max * (bottom - top); };
-  auto P2 = [](double x, double y) {
-    return cv::Point(static_cast<int>(std::lround(x * 16)), static_cast<int>(std::lround(y * 16)));
-  };
+  l.y_step = NiceStep(y_max, 6);
+  l.y_max = std::ceil(y_max / l.y_step) * l.y_step;
+  l.x_max = std::max(1.0, static_cast<double>(N - 1));
+  return l;
+}
 
+// Grid, ticks, tick labels, axis labels and the title.
+void DrawPlotAxes(const ResidualPlotLayout& l, const Result& result, cv::Mat* image) {
+  cv::Mat& img = *image;
+  const int left = l.left, right = l.right, top = l.top, bottom = l.bottom, H = l.H;
+  const double y_max = l.y_max, y_step = l.y_step, x_min = l.x_min, x_max = l.x_max;
+  auto X = [&](double f) { return l.X(f); };
+  auto Y = [&](double v) { return l.Y(v); };
+  const cv::Scalar black(0, 0, 0), grid(225, 225, 225);
+  const auto font = cv::FONT_HERSHEY_SIMPLEX;
   // Grid, ticks and tick labels.
   for (double v = 0.0; v <= y_max + 1e-9 * y_max; v += y_step) {
     const int y = static_cast<int>(std::lround(Y(v)));
@@ -582,7 +621,22 @@ void WriteResidualPlot(const Result& result, const std::string& out_path, bool q
     cv::putText(img, title, {left, 30}, font, 0.55, black, 1, cv::LINE_AA);
   }
 
-  // One line per person; gaps where undefined; isolated defined frames as dots.
+}
+
+cv::Point PlotPoint(double x, double y) {
+  return cv::Point(static_cast<int>(std::lround(x * 16)), static_cast<int>(std::lround(y * 16)));
+}
+
+// One line per person; gaps where undefined; isolated defined frames as dots.
+void DrawRmsLines(const ResidualPlotLayout& l, const std::vector<std::vector<double>>& rms, cv::Mat* image) {
+  cv::Mat& img = *image;
+  const int P = static_cast<int>(rms.size());
+  const int N = P > 0 ? static_cast<int>(rms[0].size()) : 0;
+  const int top = l.top;
+  const double y_max = l.y_max;
+  auto X = [&](double f) { return l.X(f); };
+  auto Y = [&](double v) { return l.Y(v); };
+  auto P2 = PlotPoint;
   for (int p = 0; p < P; ++p) {
     const cv::Scalar color = ToScalar(OverlayPersonColorBgr(p));
     for (int i = 0; i < N; ++i) {
@@ -604,14 +658,20 @@ void WriteResidualPlot(const Result& result, const std::string& out_path, bool q
       }
     }
   }
-  if (all.empty()) {
-    cv::putText(img, "no frame with a valid camera and a detection", {left + 20, (top + bottom) / 2},
-                font, 0.6, grey, 1, cv::LINE_AA);
-  }
+}
 
-  // Status strip: per person a row; red = no valid camera, grey = no detection, orange = the
-  // estimate is marked invalid (frame_valid = 0).
-  const cv::Scalar no_camera(60, 60, 220), no_detection(170, 170, 170), invalid(0, 150, 255);
+// Status strip: per person a row; red = no valid camera, grey = no detection, orange = the
+// estimate is marked invalid (frame_valid = 0).
+const cv::Scalar kNoCameraColor(60, 60, 220), kNoDetectionColor(170, 170, 170), kInvalidColor(0, 150, 255);
+
+void DrawStatusStrip(const ResidualPlotLayout& l, const Result& result, double min_confidence, cv::Mat* image) {
+  cv::Mat& img = *image;
+  const int P = result.num_persons(), N = result.num_frames();
+  const int left = l.left, right = l.right, strip_top = l.strip_top, strip_row_h = l.strip_row_h;
+  const double x_min = l.x_min, x_max = l.x_max;
+  auto X = [&](double f) { return l.X(f); };
+  const cv::Scalar grid(225, 225, 225);
+  const cv::Scalar &no_camera = kNoCameraColor, &no_detection = kNoDetectionColor, &invalid = kInvalidColor;
   for (int p = 0; p < P; ++p) {
     const int y0 = strip_top + p * strip_row_h;
     cv::rectangle(img, {left - 20, y0 + 1}, {left - 8, y0 + strip_row_h - 2},
@@ -630,7 +690,18 @@ void WriteResidualPlot(const Result& result, const std::string& out_path, bool q
     cv::rectangle(img, {left, y0}, {right, y0 + strip_row_h - 1}, grid, 1);
   }
 
-  // Legend.
+}
+
+// Per person its median and residual statistics; the strip's colours.
+void DrawPlotLegend(const ResidualPlotLayout& l, const Result& result,
+                    const std::vector<std::vector<double>>& rms, cv::Mat* image) {
+  cv::Mat& img = *image;
+  const int P = result.num_persons(), N = result.num_frames();
+  const int right = l.right, top = l.top, bottom = l.bottom;
+  const bool clipped = l.clipped;
+  const cv::Scalar black(0, 0, 0), grey(120, 120, 120);
+  const auto font = cv::FONT_HERSHEY_SIMPLEX;
+  const cv::Scalar &no_camera = kNoCameraColor, &no_detection = kNoDetectionColor, &invalid = kInvalidColor;
   int ly = top + 10;
   const int lx = right + 20;
   auto legend_text = [&](const std::string& s, const cv::Scalar& c, double scale = 0.45) {
@@ -675,6 +746,29 @@ void WriteResidualPlot(const Result& result, const std::string& out_path, bool q
     cv::putText(img, "triangle at top: value above the axis", {lx, ly}, font, 0.42, black, 1, cv::LINE_AA);
   }
 
+}
+
+}  // namespace
+
+void WriteResidualPlot(const Result& result, const std::string& out_path, bool quiet,
+                       double min_confidence) {
+  const std::vector<std::vector<double>> rms = PerFrameReprojectionRms(result, min_confidence);
+  std::vector<double> all;
+  for (const auto& row : rms) {
+    for (double v : row) {
+      if (std::isfinite(v)) all.push_back(v);
+    }
+  }
+  const ResidualPlotLayout l = PlotLayout(all, result.num_persons(), result.num_frames());
+  cv::Mat img(l.H, l.W, CV_8UC3, cv::Scalar(255, 255, 255));
+  DrawPlotAxes(l, result, &img);
+  DrawRmsLines(l, rms, &img);
+  if (all.empty()) {
+    cv::putText(img, "no frame with a valid camera and a detection", {l.left + 20, (l.top + l.bottom) / 2},
+                cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(120, 120, 120), 1, cv::LINE_AA);
+  }
+  DrawStatusStrip(l, result, min_confidence, &img);
+  DrawPlotLegend(l, result, rms, &img);
   std::vector<uint8_t> png;
   if (!cv::imencode(".png", img, png)) throw Error(StrCat(out_path, ": PNG encoding failed"));
   WriteBytesAtomically(out_path, png);

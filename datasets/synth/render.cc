@@ -223,16 +223,25 @@ bool ProjectedBox(const std::vector<Eigen::Vector3d>& poly, const PinholeCamera&
   return *x0 <= *x1 && *y0 <= *y1;
 }
 
-cv::Mat RenderPinhole(const Scene& scene, const std::vector<std::vector<cv::Mat>>& local_mips,
-                      const std::vector<RenderMesh>& meshes, const PinholeCamera& cam,
-                      const RenderOptions& options) {
-  const int W = cam.width, H = cam.height;
-  std::vector<float> zbuf(static_cast<size_t>(W) * H, 0.0f);  // biased 1/z; 0 = nothing
-  std::vector<int> ids(static_cast<size_t>(W) * H, -1);
+// The depth buffer: per pixel the nearest surface's biased 1/z (0 = nothing) and its id (a quad
+// index, or num_quads + a mesh face index; -1 = sky).
+struct DepthBuffer {
+  DepthBuffer(int w, int h) : W(w), H(h), zbuf(static_cast<size_t>(w) * h, 0.0f),
+                              ids(static_cast<size_t>(w) * h, -1) {}
+  int W, H;
+  std::vector<float> zbuf;
+  std::vector<int> ids;
+};
+
+// --- Quads: ray–plane intersection per pixel through the pixel → (s, t) homography.
+std::vector<PreparedQuad> RasterizeQuads(const Scene& scene, const std::vector<std::vector<cv::Mat>>& local_mips,
+                                         const PinholeCamera& cam, const RenderOptions& options,
+                                         DepthBuffer* buffer) {
+  const int W = buffer->W;
+  std::vector<float>& zbuf = buffer->zbuf;
+  std::vector<int>& ids = buffer->ids;
   const double near = options.near_m;
   const float max_inv_z = static_cast<float>(1.0 / near);
-
-  // --- Quads: ray–plane intersection per pixel through the pixel → (s, t) homography.
   std::vector<PreparedQuad> quads;
   quads.reserve(scene.quads.size());
   for (size_t qi = 0; qi < scene.quads.size(); ++qi) {
@@ -273,8 +282,17 @@ cv::Mat RenderPinhole(const Scene& scene, const std::vector<std::vector<cv::Mat>
     }
   }
 
-  // --- Meshes: rasterised triangles, 1/z interpolated linearly in screen space.
-  const int num_quads = static_cast<int>(scene.quads.size());
+  return quads;
+}
+
+// --- Meshes: rasterised triangles, 1/z interpolated linearly in screen space; the faces' colours.
+std::vector<Eigen::Vector3f> RasterizeMeshes(const std::vector<RenderMesh>& meshes, const PinholeCamera& cam,
+                                             const RenderOptions& options, int num_quads,
+                                             DepthBuffer* buffer) {
+  const int W = buffer->W, H = buffer->H;
+  std::vector<float>& zbuf = buffer->zbuf;
+  std::vector<int>& ids = buffer->ids;
+  const double near = options.near_m;
   std::vector<Eigen::Vector3f> face_colors;
   const Eigen::Vector3d light = options.light_direction_in_world.normalized();
   const Eigen::Vector3d camera_center = -cam.R.transpose() * cam.t;
@@ -346,7 +364,15 @@ cv::Mat RenderPinhole(const Scene& scene, const std::vector<std::vector<cv::Mat>
     }
   }
 
-  // --- Shading (deferred: one texture lookup per pixel).
+  return face_colors;
+}
+
+// --- Shading (deferred: one texture lookup per pixel): the sky, the quads' textures, the faces.
+cv::Mat ShadePixels(const DepthBuffer& buffer, const std::vector<PreparedQuad>& quads,
+                    const std::vector<Eigen::Vector3f>& face_colors, int num_quads,
+                    const PinholeCamera& cam) {
+  const int W = buffer.W, H = buffer.H;
+  const std::vector<int>& ids = buffer.ids;
   cv::Mat out(H, W, CV_32FC3);
   const Eigen::Matrix3d Kinv = cam.K.inverse();
   const Eigen::Matrix3d Rt = cam.R.transpose();
@@ -394,6 +420,17 @@ cv::Mat RenderPinhole(const Scene& scene, const std::vector<std::vector<cv::Mat>
     }
   }
   return out;
+}
+
+cv::Mat RenderPinhole(const Scene& scene, const std::vector<std::vector<cv::Mat>>& local_mips,
+                      const std::vector<RenderMesh>& meshes, const PinholeCamera& cam,
+                      const RenderOptions& options) {
+  DepthBuffer buffer(cam.width, cam.height);
+  const std::vector<PreparedQuad> quads = RasterizeQuads(scene, local_mips, cam, options, &buffer);
+  const int num_quads = static_cast<int>(scene.quads.size());
+  const std::vector<Eigen::Vector3f> face_colors =
+      RasterizeMeshes(meshes, cam, options, num_quads, &buffer);
+  return ShadePixels(buffer, quads, face_colors, num_quads, cam);
 }
 
 // ---------------------------------------------------------------------------------------------

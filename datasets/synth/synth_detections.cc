@@ -159,6 +159,165 @@ bool ProjectSynthPoint(const Eigen::Matrix3d& K, const Eigen::Matrix4d& cam_from
 
 namespace synth_internal {
 
+namespace {
+
+// A body in the scene: a wearer or a bystander, at the video frames.
+struct SceneBody {
+  const Eigen::VectorXd* betas;
+  const PoseMatrix* poses;
+  const RowMatrixX3d* trans;
+  int seed_index;  // wearers p, bystanders kBystanderBase + b
+};
+
+std::vector<SceneBody> SceneBodies(const SynthCapture& capture) {
+  std::vector<SceneBody> bodies;
+  for (const SynthPerson& s : capture.persons) {
+    bodies.push_back({&s.betas, &s.video_poses, &s.video_trans, static_cast<int>(bodies.size())});
+  }
+  for (size_t b = 0; b < capture.bystanders.size(); ++b) {
+    const SynthBystander& s = capture.bystanders[b];
+    bodies.push_back({&s.betas, &s.video_poses, &s.video_trans, kBystanderBase + static_cast<int>(b)});
+  }
+  return bodies;
+}
+
+// Every body's BODY_25 keypoints in the world at frame f; with occlusion on, every body is drawn
+// into the depth raster too.
+std::vector<RowMatrixX3d> FrameKeypointsInWorld(const BodyModel& model, const std::vector<SceneBody>& bodies,
+                                                const std::vector<KeypointSource>& sources, int f,
+                                                const NoiseProfile& noise, const Eigen::Matrix3d& K,
+                                                const Eigen::Matrix4d& cam_from_world, DepthRaster* raster) {
+  const int num_bodies = static_cast<int>(bodies.size());
+  std::vector<RowMatrixX3d> keypoints(num_bodies);
+  for (int q = 0; q < num_bodies; ++q) {
+    const SceneBody& body = bodies[q];
+    const double* pose = body.poses->row(f).data();
+    const Eigen::Vector3d trans = body.trans->row(f).transpose();
+    const RowMatrixX3d joints = PosedJoints(model, pose, *body.betas, trans);
+    RowMatrixX3d vertices;
+    if (noise.occlusion) {
+      vertices = PosedVertices(model, pose, *body.betas, trans);
+      raster->Draw(vertices, model.data().faces, K, cam_from_world, q);
+    } else {
+      vertices.resize(model.num_vertices(), 3);  // only the source vertices are filled
+      for (const KeypointSource& s : sources) {
+        if (s.vertex < 0) continue;
+        vertices.row(s.vertex) =
+            SkinVertex(model, s.vertex, pose, body.betas->data(),
+                       static_cast<int>(body.betas->size()), trans.data())
+                .transpose();
+      }
+    }
+    keypoints[q] = KeypointsInWorld(sources, joints, vertices);
+  }
+  return keypoints;
+}
+
+// One body's keypoints in the image: pixels, camera depth, inside the image.
+struct ProjectedKeypoints {
+  std::vector<Eigen::Vector2d> pixel;
+  std::vector<double> depth;
+  std::vector<bool> in_view;
+};
+
+ProjectedKeypoints ProjectKeypoints(const RowMatrixX3d& keypoints_in_world, const Eigen::Matrix3d& K,
+                                    const Eigen::Matrix4d& cam_from_world, int W, int H) {
+  ProjectedKeypoints pk;
+  std::vector<Eigen::Vector2d>& pixel = pk.pixel;
+  std::vector<double>& depth = pk.depth;
+  std::vector<bool>& in_view = pk.in_view;
+  pixel.resize(kBody25NumKeypoints);
+  depth.assign(kBody25NumKeypoints, 0.0);
+  in_view.assign(kBody25NumKeypoints, false);
+  for (int k = 0; k < kBody25NumKeypoints; ++k) {
+    const Eigen::Vector3d x = keypoints_in_world.row(k).transpose();
+    const Eigen::Vector3d x_cam =
+        cam_from_world.topLeftCorner<3, 3>() * x + cam_from_world.topRightCorner<3, 1>();
+    depth[k] = x_cam.z();
+    in_view[k] = ProjectSynthPoint(K, cam_from_world, x, &pixel[k]) && pixel[k].x() >= 0.0 &&
+                 pixel[k].x() <= W - 1.0 && pixel[k].y() >= 0.0 && pixel[k].y() <= H - 1.0;
+  }
+  return pk;
+}
+
+// The clean COCO-18 keypoints (the reference's poses2d): every one in view, confidence 1.
+Pw3dKeypoints CleanCoco18(const ProjectedKeypoints& pk, const std::vector<int>& coco_rows) {
+  const std::vector<Eigen::Vector2d>& pixel = pk.pixel;
+  const std::vector<bool>& in_view = pk.in_view;
+  Pw3dKeypoints clean = Pw3dKeypoints::Zero();
+  for (int c = 0; c < kCoco18NumKeypoints; ++c) {
+    const int k = coco_rows[c];
+    if (!in_view[k]) continue;
+    clean(0, c) = pixel[k].x();
+    clean(1, c) = pixel[k].y();
+    clean(2, c) = 1.0;
+  }
+  return clean;
+}
+
+// The detector on one body at one frame: occlusion, misses, outliers, noise, confidences, a
+// left-right swap. false: too few keypoints (no detection).
+bool SimulateDetector(const ProjectedKeypoints& pk, int q, const DepthRaster& raster,
+                      const NoiseProfile& noise, const std::vector<std::pair<int, int>>& lr_pairs,
+                      int W, int H, SynthRandom* rng_in, SynthStats* stats, KeypointMatrix* kp_out) {
+  SynthRandom& rng = *rng_in;
+  const std::vector<Eigen::Vector2d>& pixel = pk.pixel;
+  const std::vector<double>& depth = pk.depth;
+  const std::vector<bool>& in_view = pk.in_view;
+  KeypointMatrix kp = KeypointMatrix::Zero(kBody25NumKeypoints, 3);
+  int detected = 0, in_view_count = 0, missed = 0, occluded = 0;
+  for (int k = 0; k < kBody25NumKeypoints; ++k) {
+    // Fixed draw count per keypoint, so one keypoint's fate does not shift the others'.
+    const double u_occ = rng.Uniform(), u_miss = rng.Uniform(), u_out = rng.Uniform();
+    const double n_x = rng.Normal(), n_y = rng.Normal();
+    const double o_x = rng.Normal(), o_y = rng.Normal();
+    const double u_conf = rng.Uniform();
+    if (!in_view[k]) continue;
+    ++in_view_count;
+    bool poor = false, outlier = false;
+    if (noise.occlusion) {
+      double d = 0.0;
+      int id = -1;
+      if (raster.At(pixel[k], &d, &id) &&
+          ((id != q && d < depth[k] - noise.occlusion_margin_m) ||
+           (id == q && d < depth[k] - noise.self_occlusion_margin_m))) {
+        ++occluded;
+        if (u_occ < noise.occluded_miss_prob) continue;
+        poor = true;
+      }
+    }
+    if (!poor && u_miss < noise.missed_joint_prob) {
+      ++missed;
+      continue;
+    }
+    if (!poor && u_out < noise.keypoint_outlier_prob) outlier = poor = true;
+    const double sigma = noise.keypoint_noise_px * (poor ? noise.occluded_noise_factor : 1.0);
+    Eigen::Vector2d uv = pixel[k] + sigma * Eigen::Vector2d(n_x, n_y);
+    if (outlier) uv += noise.keypoint_outlier_px * Eigen::Vector2d(o_x, o_y);
+    uv.x() = std::clamp(uv.x(), 0.0, W - 1.0);
+    uv.y() = std::clamp(uv.y(), 0.0, H - 1.0);
+    const double conf =
+        poor ? 0.05 + (noise.poor_confidence_max - 0.05) * u_conf
+             : noise.confidence_min + (noise.confidence_max - noise.confidence_min) * u_conf;
+    kp.row(k) << uv.x(), uv.y(), conf;
+    ++detected;
+  }
+  if (rng.Bernoulli(noise.left_right_swap_prob)) {
+    for (const auto& [r, l] : lr_pairs) kp.row(r).swap(kp.row(l));
+  }
+  stats->keypoints_in_view += in_view_count;
+  stats->keypoints_missed += missed;
+  stats->keypoints_occluded += occluded;
+  if (detected < noise.min_keypoints) {
+    if (in_view_count > 0) ++stats->people_dropped;
+    return false;
+  }
+  *kp_out = kp;
+  return true;
+}
+
+}  // namespace
+
 void SynthesizeDetections(const BodyModel& model, SynthCapture* capture,
                           std::vector<std::vector<Pw3dKeypoints>>* wearer_poses2d,
                           std::vector<std::vector<Pw3dKeypoints>>* bystander_poses2d) {
@@ -176,135 +335,31 @@ void SynthesizeDetections(const BodyModel& model, SynthCapture* capture,
   wearer_poses2d->assign(P, std::vector<Pw3dKeypoints>(N, Pw3dKeypoints::Zero()));
   bystander_poses2d->assign(B, std::vector<Pw3dKeypoints>(N, Pw3dKeypoints::Zero()));
   capture->detections.assign(N, FrameDetections());
-
-  struct Body {
-    const Eigen::VectorXd* betas;
-    const PoseMatrix* poses;
-    const RowMatrixX3d* trans;
-    int seed_index;  // wearers p, bystanders kBystanderBase + b
-  };
-  std::vector<Body> bodies;
-  for (int p = 0; p < P; ++p) {
-    const SynthPerson& s = capture->persons[p];
-    bodies.push_back({&s.betas, &s.video_poses, &s.video_trans, p});
-  }
-  for (int b = 0; b < B; ++b) {
-    const SynthBystander& s = capture->bystanders[b];
-    bodies.push_back({&s.betas, &s.video_poses, &s.video_trans, kBystanderBase + b});
-  }
+  const std::vector<SceneBody> bodies = SceneBodies(*capture);
   const int num_bodies = static_cast<int>(bodies.size());
 
   for (int f = 0; f < N; ++f) {
     const Eigen::Matrix4d& cam_from_world = capture->cam_from_world[f];
     SynthRandom frame_rng(SynthSubSeed(o.seed, kDetectionFrame, f));
     const bool missed_frame = frame_rng.Bernoulli(noise.missed_frame_prob);
-
-    // Keypoints in the world and (with occlusion) the depth raster of every body.
-    std::vector<RowMatrixX3d> keypoints(num_bodies);
     DepthRaster raster(noise.occlusion ? W : 1, noise.occlusion ? H : 1);
-    for (int q = 0; q < num_bodies; ++q) {
-      const Body& body = bodies[q];
-      const double* pose = body.poses->row(f).data();
-      const Eigen::Vector3d trans = body.trans->row(f).transpose();
-      const RowMatrixX3d joints = PosedJoints(model, pose, *body.betas, trans);
-      RowMatrixX3d vertices;
-      if (noise.occlusion) {
-        vertices = PosedVertices(model, pose, *body.betas, trans);
-        raster.Draw(vertices, model.data().faces, K, cam_from_world, q);
-      } else {
-        vertices.resize(model.num_vertices(), 3);  // only the source vertices are filled
-        for (const KeypointSource& s : sources) {
-          if (s.vertex < 0) continue;
-          vertices.row(s.vertex) =
-              SkinVertex(model, s.vertex, pose, body.betas->data(),
-                         static_cast<int>(body.betas->size()), trans.data())
-                  .transpose();
-        }
-      }
-      keypoints[q] = KeypointsInWorld(sources, joints, vertices);
-    }
-
+    const std::vector<RowMatrixX3d> keypoints =
+        FrameKeypointsInWorld(model, bodies, sources, f, noise, K, cam_from_world, &raster);
     FrameDetections& frame = capture->detections[f];
     frame.file_present = true;
     if (missed_frame) ++capture->stats.missed_frames;
     for (int q = 0; q < num_bodies; ++q) {
-      // Clean projection (the reference poses2d, COCO-18) and visibility.
-      std::vector<Eigen::Vector2d> pixel(kBody25NumKeypoints);
-      std::vector<double> depth(kBody25NumKeypoints, 0.0);
-      std::vector<bool> in_view(kBody25NumKeypoints, false);
-      for (int k = 0; k < kBody25NumKeypoints; ++k) {
-        const Eigen::Vector3d x = keypoints[q].row(k).transpose();
-        const Eigen::Vector3d x_cam =
-            cam_from_world.topLeftCorner<3, 3>() * x + cam_from_world.topRightCorner<3, 1>();
-        depth[k] = x_cam.z();
-        in_view[k] = ProjectSynthPoint(K, cam_from_world, x, &pixel[k]) && pixel[k].x() >= 0.0 &&
-                     pixel[k].x() <= W - 1.0 && pixel[k].y() >= 0.0 && pixel[k].y() <= H - 1.0;
-      }
-      Pw3dKeypoints clean = Pw3dKeypoints::Zero();
-      for (int c = 0; c < kCoco18NumKeypoints; ++c) {
-        const int k = coco_rows[c];
-        if (!in_view[k]) continue;
-        clean(0, c) = pixel[k].x();
-        clean(1, c) = pixel[k].y();
-        clean(2, c) = 1.0;
-      }
+      const ProjectedKeypoints pk = ProjectKeypoints(keypoints[q], K, cam_from_world, W, H);
+      const Pw3dKeypoints clean = CleanCoco18(pk, coco_rows);
       if (q < P) {
         (*wearer_poses2d)[q][f] = clean;
       } else {
         (*bystander_poses2d)[q - P][f] = clean;
       }
       if (missed_frame) continue;
-
-      // The detector.
       SynthRandom rng(SynthSubSeed(o.seed, kDetectionPerson, DetectionIndex(f, bodies[q].seed_index)));
-      KeypointMatrix kp = KeypointMatrix::Zero(kBody25NumKeypoints, 3);
-      int detected = 0, in_view_count = 0, missed = 0, occluded = 0;
-      for (int k = 0; k < kBody25NumKeypoints; ++k) {
-        // Fixed draw count per keypoint, so one keypoint's fate does not shift the others'.
-        const double u_occ = rng.Uniform(), u_miss = rng.Uniform(), u_out = rng.Uniform();
-        const double n_x = rng.Normal(), n_y = rng.Normal();
-        const double o_x = rng.Normal(), o_y = rng.Normal();
-        const double u_conf = rng.Uniform();
-        if (!in_view[k]) continue;
-        ++in_view_count;
-        bool poor = false, outlier = false;
-        if (noise.occlusion) {
-          double d = 0.0;
-          int id = -1;
-          if (raster.At(pixel[k], &d, &id) &&
-              ((id != q && d < depth[k] - noise.occlusion_margin_m) ||
-               (id == q && d < depth[k] - noise.self_occlusion_margin_m))) {
-            ++occluded;
-            if (u_occ < noise.occluded_miss_prob) continue;
-            poor = true;
-          }
-        }
-        if (!poor && u_miss < noise.missed_joint_prob) {
-          ++missed;
-          continue;
-        }
-        if (!poor && u_out < noise.keypoint_outlier_prob) outlier = poor = true;
-        const double sigma = noise.keypoint_noise_px * (poor ? noise.occluded_noise_factor : 1.0);
-        Eigen::Vector2d uv = pixel[k] + sigma * Eigen::Vector2d(n_x, n_y);
-        if (outlier) uv += noise.keypoint_outlier_px * Eigen::Vector2d(o_x, o_y);
-        uv.x() = std::clamp(uv.x(), 0.0, W - 1.0);
-        uv.y() = std::clamp(uv.y(), 0.0, H - 1.0);
-        const double conf =
-            poor ? 0.05 + (noise.poor_confidence_max - 0.05) * u_conf
-                 : noise.confidence_min + (noise.confidence_max - noise.confidence_min) * u_conf;
-        kp.row(k) << uv.x(), uv.y(), conf;
-        ++detected;
-      }
-      if (rng.Bernoulli(noise.left_right_swap_prob)) {
-        for (const auto& [r, l] : lr_pairs) kp.row(r).swap(kp.row(l));
-      }
-      capture->stats.keypoints_in_view += in_view_count;
-      capture->stats.keypoints_missed += missed;
-      capture->stats.keypoints_occluded += occluded;
-      if (detected < noise.min_keypoints) {
-        if (in_view_count > 0) ++capture->stats.people_dropped;
-        continue;
-      }
+      KeypointMatrix kp;
+      if (!SimulateDetector(pk, q, raster, noise, lr_pairs, W, H, &rng, &capture->stats, &kp)) continue;
       PersonKeypoints person;
       person.person_id = -1;
       person.keypoints = o.keypoint_format == KeypointFormat::kBody25 ? kp : Body25ToCoco18(kp);

@@ -38,9 +38,184 @@ Eigen::Vector3d NormalVector(SynthRandom* rng, double std_dev) {
 
 }  // namespace
 
+namespace {
+
+// Mounting, inertial heading and biases: one stream, fixed draw order.
+void DrawMounting(const SynthOptions& options, int person_index, uint64_t index, SynthSensor* sensor_out) {
+  const NoiseProfile& noise = options.noise;
+  SynthSensor& sensor = *sensor_out;
+  SynthRandom mount(SynthSubSeed(options.seed, kMount, index));
+  const double psi = mount.Uniform(-kPi, kPi);
+  const Eigen::Vector3d axis = mount.UnitVector();
+  const double angle = DegToRad(noise.sensor_offset_deg) * (0.5 + mount.Uniform());
+  const Eigen::Vector3d acc_bias = NormalVector(&mount, noise.acc_bias_mps2);
+  const Eigen::Vector3d gyro_bias = NormalVector(&mount, noise.gyro_bias_radps);
+  double heading = noise.random_inertial_heading ? psi : 0.0;
+  if (options.shared_inertial_heading) {
+    // One heading per wearer, each sensor a little off it (own streams: the draws above stay).
+    SynthRandom person_stream(SynthSubSeed(options.seed, kMount, 100000 + person_index));
+    SynthRandom spread(SynthSubSeed(options.seed, kMount, 200000 + index));
+    heading = person_stream.Uniform(-kPi, kPi) +
+              DegToRad(options.shared_heading_spread_deg) * spread.Normal();
+  }
+  sensor.global_from_inertial = YUpFromZUp() * RotZ(heading);
+  sensor.bone_from_sensor =
+      angle > 0.0 ? Eigen::Matrix3d(ExpSO3(Eigen::Vector3d(angle * axis)))
+                  : Eigen::Matrix3d::Identity();
+  sensor.acc_bias_in_sensor = acc_bias;
+  sensor.gyro_bias_in_sensor = gyro_bias;
+}
+
+// Heading drift (OU + jumps + a constant rate), rad, per sample.
+std::vector<double> SimulateHeadingDrift(const SynthOptions& options, uint64_t index, int M, double dt) {
+  const NoiseProfile& noise = options.noise;
+  std::vector<double> heading_drift(M, 0.0);
+  SynthRandom drift(SynthSubSeed(options.seed, kHeadingDrift, index));
+  SynthRandom jumps(SynthSubSeed(options.seed, kHeadingJumps, index));
+  const double a = std::exp(-dt / noise.heading_drift_time_constant_s);
+  const double step = DegToRad(noise.heading_drift_deg) * std::sqrt(1.0 - a * a);
+  const double jump_p = noise.heading_jump_rate_hz * dt;
+  const double jump_std = DegToRad(noise.heading_jump_deg);
+  double rate = 0.0;  // rad/s
+  if (noise.heading_drift_rate_deg_per_s > 0.0) {
+    SynthRandom rates(SynthSubSeed(options.seed, kHeadingRate, index));
+    rate = DegToRad(noise.heading_drift_rate_deg_per_s) * rates.Normal();
+  }
+  double d = 0.0;
+  for (int k = 1; k < M; ++k) {
+    d = a * d + step * drift.Normal();
+    if (jump_p > 0.0 && jumps.Bernoulli(jump_p)) d += jumps.Normal() * jump_std;
+    heading_drift[k] = d + rate * k * dt;
+  }
+  return heading_drift;
+}
+
+// A sensor's true motion: orientation, site position, acceleration (second differences) and
+// rotation increments.
+struct SensorTruth {
+  std::vector<Eigen::Matrix3d> global_from_sensor;
+  std::vector<Eigen::Vector3d> acc_in_global;
+  std::vector<Eigen::Vector3d> increments;  // Log(R_kᵀ R_{k+1}) (rad)
+};
+
+SensorTruth TrueSensorMotion(const BodyModel& model, const Motion& motion, const Eigen::VectorXd& betas,
+                             const std::vector<std::vector<RigidTransform<double>>>& world, double rate,
+                             SynthSensor* sensor_out) {
+  SynthSensor& sensor = *sensor_out;
+  const int M = motion.num_frames();
+  const int num_betas = static_cast<int>(betas.size());
+  SensorTruth truth;
+  std::vector<Eigen::Matrix3d>& global_from_sensor = truth.global_from_sensor;
+  global_from_sensor.resize(M);
+  sensor.site_in_world.resize(M);
+  for (int k = 0; k < M; ++k) {
+    global_from_sensor[k] = world[k][sensor.spec.bone].rotation * sensor.bone_from_sensor;
+    const Eigen::Vector3d trans = motion.trans.row(k).transpose();
+    sensor.site_in_world[k] = SkinVertex(model, sensor.site_vertex, motion.poses.row(k).data(),
+                                         betas.data(), num_betas, trans.data());
+  }
+  std::vector<Eigen::Vector3d>& acc_in_global = truth.acc_in_global;
+  acc_in_global.resize(M);
+  for (int k = 1; k + 1 < M; ++k) {
+    acc_in_global[k] = (sensor.site_in_world[k + 1] - 2.0 * sensor.site_in_world[k] +
+                        sensor.site_in_world[k - 1]) *
+                       (rate * rate);
+  }
+  acc_in_global[0] = acc_in_global[1];
+  acc_in_global[M - 1] = acc_in_global[M - 2];
+  std::vector<Eigen::Vector3d>& increments = truth.increments;
+  increments.resize(M - 1);
+  for (int k = 0; k + 1 < M; ++k) {
+    increments[k] = LogSO3(Eigen::Matrix3d(global_from_sensor[k].transpose() * global_from_sensor[k + 1]));
+  }
+
+  return truth;
+}
+
+// Dropouts: starts at dropout_rate_hz, geometric lengths; false = masked.
+std::vector<bool> SimulateDropouts(const SynthOptions& options, uint64_t index, int M, double dt,
+                                   int* num_dropouts) {
+  const NoiseProfile& noise = options.noise;
+  std::vector<bool> valid(M, true);
+  SynthRandom drop(SynthSubSeed(options.seed, kDropouts, index));
+  const double start_p = noise.dropout_rate_hz * dt;
+  const double mean = noise.dropout_mean_samples;
+  int k = 0;
+  while (start_p > 0.0 && k < M) {
+    if (!drop.Bernoulli(start_p)) {
+      ++k;
+      continue;
+    }
+    // Geometric length ≥ 1 with the given mean: P(L = n) = (1 − q) q^(n − 1), q = 1 − 1/mean.
+    int length = 1;
+    if (mean > 1.0) {
+      const double q = 1.0 - 1.0 / mean;
+      length += static_cast<int>(std::floor(std::log(1.0 - drop.Uniform()) / std::log(q)));
+    }
+    for (int i = k; i < std::min(M, k + length); ++i) valid[i] = false;
+    ++*num_dropouts;
+    k += length;
+  }
+  return valid;
+}
+
+// The reported samples: orientation in F^I with drift and noise, acc and gyro in the sensor
+// frame with bias and noise; masked (NaN) where dropped out.
+ImuSensorData ReportedSamples(const SynthOptions& options, uint64_t index, const SynthSensor& sensor,
+                              const SensorTruth& truth, const std::vector<bool>& valid, double rate,
+                              SynthStats* stats) {
+  const NoiseProfile& noise = options.noise;
+  const int M = static_cast<int>(valid.size());
+  const Eigen::Vector3d g_in_global(0.0, -kSynthGravity, 0.0);
+  const std::vector<Eigen::Matrix3d>& global_from_sensor = truth.global_from_sensor;
+  const std::vector<Eigen::Vector3d>& acc_in_global = truth.acc_in_global;
+  const std::vector<Eigen::Vector3d>& increments = truth.increments;
+  const Eigen::Vector3d& acc_bias = sensor.acc_bias_in_sensor;
+  const Eigen::Vector3d& gyro_bias = sensor.gyro_bias_in_sensor;
+  SynthRandom orient_noise(SynthSubSeed(options.seed, kOrientationNoise, index));
+  SynthRandom acc_noise(SynthSubSeed(options.seed, kAccNoise, index));
+  SynthRandom gyro_noise(SynthSubSeed(options.seed, kGyroNoise, index));
+  const double orient_std = DegToRad(noise.orientation_noise_deg);
+  ImuSensorData data;
+  data.name = sensor.spec.name;
+  data.has_gyro = options.gyro;
+  const Eigen::Matrix3d inertial_from_global = sensor.global_from_inertial.transpose();
+  const double nan = std::nan("");
+  for (int k = 0; k < M; ++k) {
+    // Noise is drawn for every sample (masked or not), so dropouts do not shift the streams.
+    const Eigen::Vector3d n = NormalVector(&orient_noise, orient_std);
+    const Eigen::Vector3d e = NormalVector(&acc_noise, noise.acc_noise_mps2);
+    const Eigen::Vector3d e_gyro = NormalVector(&gyro_noise, noise.gyro_noise_radps);
+    Eigen::Matrix3d reported = inertial_from_global * RotY(sensor.heading_drift[k]).transpose() *
+                               global_from_sensor[k];
+    if (orient_std > 0.0) reported = reported * ExpSO3(n);
+    const Eigen::Vector3d acc =
+        global_from_sensor[k].transpose() * (acc_in_global[k] - g_in_global) + acc_bias + e;
+    Eigen::Vector3d gyro;
+    if (k == 0) {
+      gyro = increments[0] * rate;
+    } else if (k == M - 1) {
+      gyro = increments[M - 2] * rate;
+    } else {
+      gyro = 0.5 * (increments[k - 1] + increments[k]) * rate;
+    }
+    gyro += gyro_bias + e_gyro;
+    if (valid[k]) {
+      data.Append(k / rate, RotationMatrixToQuaternion(reported), acc, gyro,
+                  Eigen::Vector3d::Zero(), true);
+    } else {
+      data.Append(k / rate, Eigen::Quaterniond(nan, nan, nan, nan), Eigen::Vector3d::Constant(nan),
+                  Eigen::Vector3d::Constant(nan), Eigen::Vector3d::Zero(), false);
+      ++stats->masked_samples;
+    }
+  }
+  return data;
+}
+
+}  // namespace
+
 void SynthesizeImu(const BodyModel& model, const SynthOptions& options, int person_index,
                    SynthPerson* person, SynthStats* stats) {
-  const NoiseProfile& noise = options.noise;
   const Motion& motion = person->motion;
   const int M = motion.num_frames();
   VIPCAP_CHECK(M >= 3, "IMU synthesis needs ≥ 3 samples, got ", M);
@@ -51,7 +226,6 @@ void SynthesizeImu(const BodyModel& model, const SynthOptions& options, int pers
   const int J = model.num_joints();
   std::vector<double> rest(3 * J);
   RestJoints(model, betas.data(), num_betas, rest.data());
-  const Eigen::Vector3d g_in_global(0.0, -kSynthGravity, 0.0);
 
   const std::vector<SynthSensorSpec> layout = SynthSensorLayout(options.validation_sensors);
   person->sensors.clear();
@@ -69,135 +243,11 @@ void SynthesizeImu(const BodyModel& model, const SynthOptions& options, int pers
     SynthSensor sensor;
     sensor.spec = layout[s];
     sensor.site_vertex = model.Landmark(sensor.spec.site);
-
-    // Mounting, inertial heading and biases: one stream, fixed draw order.
-    SynthRandom mount(SynthSubSeed(options.seed, kMount, index));
-    const double psi = mount.Uniform(-kPi, kPi);
-    const Eigen::Vector3d axis = mount.UnitVector();
-    const double angle = DegToRad(noise.sensor_offset_deg) * (0.5 + mount.Uniform());
-    const Eigen::Vector3d acc_bias = NormalVector(&mount, noise.acc_bias_mps2);
-    const Eigen::Vector3d gyro_bias = NormalVector(&mount, noise.gyro_bias_radps);
-    double heading = noise.random_inertial_heading ? psi : 0.0;
-    if (options.shared_inertial_heading) {
-      // One heading per wearer, each sensor a little off it (own streams: the draws above stay).
-      SynthRandom person_stream(SynthSubSeed(options.seed, kMount, 100000 + person_index));
-      SynthRandom spread(SynthSubSeed(options.seed, kMount, 200000 + index));
-      heading = person_stream.Uniform(-kPi, kPi) +
-                DegToRad(options.shared_heading_spread_deg) * spread.Normal();
-    }
-    sensor.global_from_inertial = YUpFromZUp() * RotZ(heading);
-    sensor.bone_from_sensor =
-        angle > 0.0 ? Eigen::Matrix3d(ExpSO3(Eigen::Vector3d(angle * axis)))
-                    : Eigen::Matrix3d::Identity();
-    sensor.acc_bias_in_sensor = acc_bias;
-    sensor.gyro_bias_in_sensor = gyro_bias;
-
-    // Heading drift (OU + jumps), rad.
-    sensor.heading_drift.assign(M, 0.0);
-    {
-      SynthRandom drift(SynthSubSeed(options.seed, kHeadingDrift, index));
-      SynthRandom jumps(SynthSubSeed(options.seed, kHeadingJumps, index));
-      const double a = std::exp(-dt / noise.heading_drift_time_constant_s);
-      const double step = DegToRad(noise.heading_drift_deg) * std::sqrt(1.0 - a * a);
-      const double jump_p = noise.heading_jump_rate_hz * dt;
-      const double jump_std = DegToRad(noise.heading_jump_deg);
-      double rate = 0.0;  // rad/s
-      if (noise.heading_drift_rate_deg_per_s > 0.0) {
-        SynthRandom rates(SynthSubSeed(options.seed, kHeadingRate, index));
-        rate = DegToRad(noise.heading_drift_rate_deg_per_s) * rates.Normal();
-      }
-      double d = 0.0;
-      for (int k = 1; k < M; ++k) {
-        d = a * d + step * drift.Normal();
-        if (jump_p > 0.0 && jumps.Bernoulli(jump_p)) d += jumps.Normal() * jump_std;
-        sensor.heading_drift[k] = d + rate * k * dt;
-      }
-    }
-
-    // True trajectories.
-    std::vector<Eigen::Matrix3d> global_from_sensor(M);
-    sensor.site_in_world.resize(M);
-    for (int k = 0; k < M; ++k) {
-      global_from_sensor[k] = world[k][sensor.spec.bone].rotation * sensor.bone_from_sensor;
-      const Eigen::Vector3d trans = motion.trans.row(k).transpose();
-      sensor.site_in_world[k] = SkinVertex(model, sensor.site_vertex, motion.poses.row(k).data(),
-                                           betas.data(), num_betas, trans.data());
-    }
-    std::vector<Eigen::Vector3d> acc_in_global(M);
-    for (int k = 1; k + 1 < M; ++k) {
-      acc_in_global[k] = (sensor.site_in_world[k + 1] - 2.0 * sensor.site_in_world[k] +
-                          sensor.site_in_world[k - 1]) *
-                         (rate * rate);
-    }
-    acc_in_global[0] = acc_in_global[1];
-    acc_in_global[M - 1] = acc_in_global[M - 2];
-    std::vector<Eigen::Vector3d> increments(M - 1);  // Log(R_kᵀ R_{k+1}) (rad)
-    for (int k = 0; k + 1 < M; ++k) {
-      increments[k] = LogSO3(Eigen::Matrix3d(global_from_sensor[k].transpose() * global_from_sensor[k + 1]));
-    }
-
-    // Dropouts.
-    std::vector<bool> valid(M, true);
-    {
-      SynthRandom drop(SynthSubSeed(options.seed, kDropouts, index));
-      const double start_p = noise.dropout_rate_hz * dt;
-      const double mean = noise.dropout_mean_samples;
-      int k = 0;
-      while (start_p > 0.0 && k < M) {
-        if (!drop.Bernoulli(start_p)) {
-          ++k;
-          continue;
-        }
-        // Geometric length ≥ 1 with the given mean: P(L = n) = (1 − q) q^(n − 1), q = 1 − 1/mean.
-        int length = 1;
-        if (mean > 1.0) {
-          const double q = 1.0 - 1.0 / mean;
-          length += static_cast<int>(std::floor(std::log(1.0 - drop.Uniform()) / std::log(q)));
-        }
-        for (int i = k; i < std::min(M, k + length); ++i) valid[i] = false;
-        ++sensor.num_dropouts;
-        k += length;
-      }
-    }
-
-    // Reported samples.
-    SynthRandom orient_noise(SynthSubSeed(options.seed, kOrientationNoise, index));
-    SynthRandom acc_noise(SynthSubSeed(options.seed, kAccNoise, index));
-    SynthRandom gyro_noise(SynthSubSeed(options.seed, kGyroNoise, index));
-    const double orient_std = DegToRad(noise.orientation_noise_deg);
-    ImuSensorData data;
-    data.name = sensor.spec.name;
-    data.has_gyro = options.gyro;
-    const Eigen::Matrix3d inertial_from_global = sensor.global_from_inertial.transpose();
-    const double nan = std::nan("");
-    for (int k = 0; k < M; ++k) {
-      // Noise is drawn for every sample (masked or not), so dropouts do not shift the streams.
-      const Eigen::Vector3d n = NormalVector(&orient_noise, orient_std);
-      const Eigen::Vector3d e = NormalVector(&acc_noise, noise.acc_noise_mps2);
-      const Eigen::Vector3d e_gyro = NormalVector(&gyro_noise, noise.gyro_noise_radps);
-      Eigen::Matrix3d reported = inertial_from_global * RotY(sensor.heading_drift[k]).transpose() *
-                                 global_from_sensor[k];
-      if (orient_std > 0.0) reported = reported * ExpSO3(n);
-      const Eigen::Vector3d acc =
-          global_from_sensor[k].transpose() * (acc_in_global[k] - g_in_global) + acc_bias + e;
-      Eigen::Vector3d gyro;
-      if (k == 0) {
-        gyro = increments[0] * rate;
-      } else if (k == M - 1) {
-        gyro = increments[M - 2] * rate;
-      } else {
-        gyro = 0.5 * (increments[k - 1] + increments[k]) * rate;
-      }
-      gyro += gyro_bias + e_gyro;
-      if (valid[k]) {
-        data.Append(k / rate, RotationMatrixToQuaternion(reported), acc, gyro,
-                    Eigen::Vector3d::Zero(), true);
-      } else {
-        data.Append(k / rate, Eigen::Quaterniond(nan, nan, nan, nan), Eigen::Vector3d::Constant(nan),
-                    Eigen::Vector3d::Constant(nan), Eigen::Vector3d::Zero(), false);
-        ++stats->masked_samples;
-      }
-    }
+    DrawMounting(options, person_index, index, &sensor);
+    sensor.heading_drift = SimulateHeadingDrift(options, index, M, dt);
+    const SensorTruth truth = TrueSensorMotion(model, motion, betas, world, rate, &sensor);
+    const std::vector<bool> valid = SimulateDropouts(options, index, M, dt, &sensor.num_dropouts);
+    ImuSensorData data = ReportedSamples(options, index, sensor, truth, valid, rate, stats);
     stats->dropout_events += sensor.num_dropouts;
     person->imu.sensors.push_back(std::move(data));
     person->sensors.push_back(std::move(sensor));
