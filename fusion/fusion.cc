@@ -346,6 +346,7 @@ void FusionBuilder::CreateProblem() {
 // The heading-drift knots and the sensors heading_sensors names.
 void FusionBuilder::PrepareHeadingDrift() {
   out.heading.clear();
+  heading_estimated.assign(P, {});  // filled by SelectHeadingSensors
   for (int p = 0; p < P; ++p) {
     out.heading.push_back(HeadingDrift::Zero(options.heading_per_person ? 1 : persons[p].setup->num_sensors(),
                                              persons[p].measurements.num_frames, 1));
@@ -420,73 +421,114 @@ void FusionBuilder::CollectReprojectionRecords() {
   }
 }
 
-// Per person: pose and translation blocks, inertial terms (with heading drift), prior, smoothness.
+// Per person, the families of terms in this order (the residual blocks' order is the solver's:
+// keep it). A new family: one function and one line here.
 void FusionBuilder::AddPersonTerms() {
-  heading_estimated.resize(P);  // sensor names, per person
-  std::vector<bool> person_has_2d(P, false);
-  for (const auto& r : records) person_has_2d[r.person] = true;
   for (int p = 0; p < P; ++p) {
-    const FusionPerson& person = persons[p];
-    BodySequence* state = &out.states[p];
-    const int M = person.measurements.num_frames;
-    for (int t = 0; t < M; ++t) {
-      for (int j : person.setup->ActiveJoints()) {
-        problem->AddParameterBlock(state->joint_at(t, j), 3,
-                                  options.multiplicative_rotation_steps ? &rotation_manifold : nullptr);
-      }
-      problem->AddParameterBlock(state->trans_at(t), 3);
-    }
-    HeadingDrift* drift =
-        options.estimate_heading_drift && options.use_imu ? &out.heading[p] : nullptr;
-    if (drift && !options.heading_per_person) {
-      // The sensors not estimated lose their knots (δ = 0): no heading blocks, no terms.
-      const std::vector<bool> observed =
-          heading_observed ? HeadingObservedSensors(*person.setup, records, p,
-                                                    options.heading_min_detected_fraction)
-                           : std::vector<bool>();
-      for (int s = 0; s < drift->num_sensors(); ++s) {
-        const std::string& name = person.setup->sensors[s].name;
-        const bool estimated =
-            heading_all || (heading_observed && observed[s]) ||
-            std::find(heading_sensors.begin(), heading_sensors.end(), name) != heading_sensors.end();
-        if (estimated) {
-          heading_estimated[p].push_back(name);
-        } else {
-          drift->knots[s].clear();
-        }
-      }
-    }
-    if (options.use_imu) {
-      AddOrientationTerms(*caches[p], person.measurements, options.orientation_sigma_deg * kDeg,
-                          state, problem.get(), drift);
-      AddAccelerationTerms(*caches[p], person.measurements, options.acceleration_sigma_mps2, true,
-                           state, problem.get(), drift);
-    }
-    AddPosePriorTerms(*person.setup, prior, options.prior_weight, options.limit_sigma_rad, state,
-                      problem.get());
-    AddTranslationSmoothnessTerms(person.measurements.rate_hz, options.velocity_sigma_mps, state,
-                                  problem.get());
-    if (options.pose_acceleration_sigma_radps2 > 0.0) {
-      vipcap::AddPoseAccelerationTerms(*person.setup, person.measurements.rate_hz,
-                               options.pose_acceleration_sigma_radps2, state, problem.get());
-    }
-    if (drift) {
-      // Per frame: the curvature and gauge priors of FusionOptions, scaled from h to Δ.
-      const double frames_per_interval =
-          std::max(1.0, options.heading_smoothness_interval_s * person.measurements.rate_hz);
-      vipcap::AddHeadingDriftTerms(options.heading_smoothness_deg * kDeg * std::pow(frames_per_interval, -1.5),
-                           options.heading_prior_deg * kDeg * std::sqrt(frames_per_interval), drift,
-                           problem.get());
-      if (options.heading_anchor_first_knot) {
-        for (auto& knots : drift->knots) {
-          if (!knots.empty() && problem->HasParameterBlock(&knots[0])) {
-            problem->SetParameterBlockConstant(&knots[0]);
-          }
-        }
-      }
-    }
-    if (!person_has_2d[p]) problem->SetParameterBlockConstant(state->trans_at(0));
+    AddPoseBlocks(p);
+    SelectHeadingSensors(p);
+    AddInertialTerms(p);
+    AddPriorTerms(p);
+    AddSmoothnessTerms(p);
+    AddPoseAccelerationTerms(p);
+    AddHeadingDriftTerms(p);
+    HoldTranslationGauge(p);
   }
+}
+
+HeadingDrift* FusionBuilder::DriftOf(int p) {
+  return options.estimate_heading_drift && options.use_imu ? &out.heading[p] : nullptr;
+}
+
+// Every active joint's rotation (on the multiplicative manifold by option) and the translation,
+// per frame.
+void FusionBuilder::AddPoseBlocks(int p) {
+  BodySequence* state = &out.states[p];
+  for (int t = 0; t < persons[p].measurements.num_frames; ++t) {
+    for (int j : persons[p].setup->ActiveJoints()) {
+      problem->AddParameterBlock(state->joint_at(t, j), 3,
+                                 options.multiplicative_rotation_steps ? &rotation_manifold : nullptr);
+    }
+    problem->AddParameterBlock(state->trans_at(t), 3);
+  }
+}
+
+// heading_sensors: the sensors not estimated lose their knots (δ = 0: no heading blocks, no
+// terms); the estimated ones' names go to heading_estimated[p]. One drift per person keeps its row.
+void FusionBuilder::SelectHeadingSensors(int p) {
+  HeadingDrift* drift = DriftOf(p);
+  if (!drift || options.heading_per_person) return;
+  const BodySetup& setup = *persons[p].setup;
+  const std::vector<bool> observed =
+      heading_observed ? HeadingObservedSensors(setup, records, p, options.heading_min_detected_fraction)
+                       : std::vector<bool>();
+  for (int s = 0; s < drift->num_sensors(); ++s) {
+    const std::string& name = setup.sensors[s].name;
+    const bool estimated =
+        heading_all || (heading_observed && observed[s]) ||
+        std::find(heading_sensors.begin(), heading_sensors.end(), name) != heading_sensors.end();
+    if (estimated) {
+      heading_estimated[p].push_back(name);
+    } else {
+      drift->knots[s].clear();
+    }
+  }
+}
+
+// SIP's orientation and acceleration terms, with the heading correction (use_imu).
+void FusionBuilder::AddInertialTerms(int p) {
+  if (!options.use_imu) return;
+  const FusionPerson& person = persons[p];
+  HeadingDrift* drift = DriftOf(p);
+  AddOrientationTerms(*caches[p], person.measurements, options.orientation_sigma_deg * kDeg,
+                      &out.states[p], problem.get(), drift);
+  AddAccelerationTerms(*caches[p], person.measurements, options.acceleration_sigma_mps2, true,
+                       &out.states[p], problem.get(), drift);
+}
+
+// The pose prior and the soft joint limits.
+void FusionBuilder::AddPriorTerms(int p) {
+  AddPosePriorTerms(*persons[p].setup, prior, options.prior_weight, options.limit_sigma_rad,
+                    &out.states[p], problem.get());
+}
+
+// Translation smoothness between consecutive frames.
+void FusionBuilder::AddSmoothnessTerms(int p) {
+  AddTranslationSmoothnessTerms(persons[p].measurements.rate_hz, options.velocity_sigma_mps,
+                                &out.states[p], problem.get());
+}
+
+// The joints' angular-acceleration prior (pose_acceleration_sigma_radps2 > 0).
+void FusionBuilder::AddPoseAccelerationTerms(int p) {
+  if (!(options.pose_acceleration_sigma_radps2 > 0.0)) return;
+  vipcap::AddPoseAccelerationTerms(*persons[p].setup, persons[p].measurements.rate_hz,
+                                   options.pose_acceleration_sigma_radps2, &out.states[p],
+                                   problem.get());
+}
+
+// Per frame: the curvature and gauge priors of FusionOptions, scaled from h to Δ; each
+// estimated sensor's first knot held (heading_anchor_first_knot).
+void FusionBuilder::AddHeadingDriftTerms(int p) {
+  HeadingDrift* drift = DriftOf(p);
+  if (!drift) return;
+  const double frames_per_interval =
+      std::max(1.0, options.heading_smoothness_interval_s * persons[p].measurements.rate_hz);
+  vipcap::AddHeadingDriftTerms(
+      options.heading_smoothness_deg * kDeg * std::pow(frames_per_interval, -1.5),
+      options.heading_prior_deg * kDeg * std::sqrt(frames_per_interval), drift, problem.get());
+  if (!options.heading_anchor_first_knot) return;
+  for (auto& knots : drift->knots) {
+    if (!knots.empty() && problem->HasParameterBlock(&knots[0])) {
+      problem->SetParameterBlockConstant(&knots[0]);
+    }
+  }
+}
+
+// A person without any 2D term keeps SIP's translation gauge: frame 0 held.
+void FusionBuilder::HoldTranslationGauge(int p) {
+  const bool has_2d = std::any_of(records.begin(), records.end(),
+                                  [p](const ReprojectionRecord& r) { return r.person == p; });
+  if (!has_2d) problem->SetParameterBlockConstant(out.states[p].trans_at(0));
 }
 
 // One Huber-robust reprojection term per record, weighted by confidence.

@@ -7,6 +7,11 @@
 //   StartStates, LinkCamera, CreateProblem, PrepareHeadingDrift, PrepareCameraBlocks,
 //   PrepareSurfacePoints, CollectReprojectionRecords, AddPersonTerms, AddReprojectionTerms,
 //   AddCameraTerms, MakeOrdering, Solve, EstimateUncertainty, WriteOutputs.
+// AddPersonTerms is the list of the per-person families (one function each, called per person
+// in this order — the order of the residual blocks is the solver's, so it is part of the
+// result): AddPoseBlocks, SelectHeadingSensors, AddInertialTerms, AddPriorTerms,
+// AddSmoothnessTerms, AddPoseAccelerationTerms, AddHeadingDriftTerms, HoldTranslationGauge.
+// A new family is one new function and one line in that list.
 //
 // The members are public on purpose (the tests read them); nothing outside fusion/ and
 // tests/fusion may include this header.
@@ -76,7 +81,7 @@ class FusionBuilder {
   void PrepareCameraBlocks();         // the 6-blocks per video frame and the 7-block
   void PrepareSurfacePoints();        // surface keypoints as points fixed in a joint's frame
   void CollectReprojectionRecords();  // the 2D observations that get a term
-  void AddPersonTerms();              // per person: blocks, inertial, prior, smoothness, drift
+  void AddPersonTerms();              // the per-person families below, per person
   void AddReprojectionTerms();        // joints and surface points (Huber)
   void AddCameraTerms();              // camera priors or constant cameras; the 7-block's freedom
   void MakeOrdering();                // Ceres' elimination order
@@ -84,6 +89,18 @@ class FusionBuilder {
   void EstimateUncertainty();         // while the problem is alive
   void WriteOutputs();                // cameras, similarity, per-person statistics
 
+  // -- The per-person families (AddPersonTerms' list).
+  void AddPoseBlocks(int p);             // active joints (manifold by option) and translations
+  void SelectHeadingSensors(int p);      // sensors not estimated lose their knots
+  void AddInertialTerms(int p);          // orientation and acceleration (use_imu)
+  void AddPriorTerms(int p);             // pose prior and joint limits
+  void AddSmoothnessTerms(int p);        // translation smoothness
+  void AddPoseAccelerationTerms(int p);  // joint angular acceleration (σ > 0)
+  void AddHeadingDriftTerms(int p);      // curvature and gauge priors of δ, first knot anchored
+  void HoldTranslationGauge(int p);      // no detection at all: frame 0's translation held
+
+  // Person p's heading drift as the inertial terms see it: null when not estimated.
+  HeadingDrift* DriftOf(int p);
   // RMS of the reprojection residuals (px, before the loss) per person, and of the inliers.
   void ReprojectionRms(std::vector<double>* per_person, std::vector<double>* per_person_inlier) const;
   FusionOutput TakeOutput() { return std::move(out); }
