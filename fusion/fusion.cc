@@ -346,7 +346,6 @@ void FusionBuilder::CreateProblem() {
 // The heading-drift knots and the sensors heading_sensors names.
 void FusionBuilder::PrepareHeadingDrift() {
   out.heading.clear();
-  heading_estimated.assign(P, {});  // filled by SelectHeadingSensors
   for (int p = 0; p < P; ++p) {
     out.heading.push_back(HeadingDrift::Zero(options.heading_per_person ? 1 : persons[p].setup->num_sensors(),
                                              persons[p].measurements.num_frames, 1));
@@ -456,6 +455,9 @@ void FusionBuilder::AddPoseBlocks(int p) {
 // heading_sensors: the sensors not estimated lose their knots (δ = 0: no heading blocks, no
 // terms); the estimated ones' names go to heading_estimated[p]. One drift per person keeps its row.
 void FusionBuilder::SelectHeadingSensors(int p) {
+  // Sized here, after the knots exist: an allocation before them would move them in memory,
+  // and the uncertainty's order of the blocks it does not own follows their addresses.
+  heading_estimated.resize(P);
   HeadingDrift* drift = DriftOf(p);
   if (!drift || options.heading_per_person) return;
   const BodySetup& setup = *persons[p].setup;
