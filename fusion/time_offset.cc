@@ -340,9 +340,11 @@ std::vector<double> VideoAngularSpeed(const KeypointTrack& track, int bone, doub
   return out;
 }
 
-TimeOffsetResult EstimateTimeOffset(const std::vector<TimeOffsetWearer>& wearers,
-                                    const std::vector<KeypointTrack>& tracks,
-                                    double video_rate_hz, const TimeOffsetOptions& options) {
+namespace {
+
+void CheckTimeOffsetInputs(const std::vector<TimeOffsetWearer>& wearers,
+                           const std::vector<KeypointTrack>& tracks, double video_rate_hz,
+                           const TimeOffsetOptions& options) {
   std::string problem;
   VIPCAP_CHECK(options.Check(&problem), "TimeOffsetOptions: ", problem);
   VIPCAP_CHECK(video_rate_hz > 0.0 && std::isfinite(video_rate_hz), "video_rate_hz ",
@@ -356,31 +358,37 @@ TimeOffsetResult EstimateTimeOffset(const std::vector<TimeOffsetWearer>& wearers
     VIPCAP_CHECK(tracks[k].wearer >= -1 && tracks[k].wearer < W, "track ", k, ": wearer ",
                  tracks[k].wearer, " of ", W);
   }
+}
 
-  // Grid step: the median IMU sample interval.
-  double step = options.step_s;
-  if (step == 0.0) {
-    std::vector<double> dts;
-    for (const TimeOffsetWearer& w : wearers) {
-      for (const LimbImuSignal& s : w.limbs) {
-        for (size_t k = 1; k < s.time_s.size(); ++k) dts.push_back(s.time_s[k] - s.time_s[k - 1]);
-      }
-      if (!dts.empty()) break;
+// Grid step: options.step_s, or the median IMU sample interval (of the first wearer with one).
+double GridStep(const std::vector<TimeOffsetWearer>& wearers, double video_rate_hz,
+                const TimeOffsetOptions& options) {
+  if (options.step_s != 0.0) return options.step_s;
+  std::vector<double> dts;
+  for (const TimeOffsetWearer& w : wearers) {
+    for (const LimbImuSignal& s : w.limbs) {
+      for (size_t k = 1; k < s.time_s.size(); ++k) dts.push_back(s.time_s[k] - s.time_s[k - 1]);
     }
-    step = dts.empty() ? 0.5 / video_rate_hz : Median(dts);
+    if (!dts.empty()) break;
   }
-  const int n = static_cast<int>(
-      std::floor((options.search_max_s - options.search_min_s) / step + 1e-9)) + 1;
-  VIPCAP_CHECK(n >= 1 && n <= 1000000, "time offset grid of ", n, " candidates");
+  return dts.empty() ? 0.5 / video_rate_hz : Median(dts);
+}
 
-  TimeOffsetResult result;
-  result.candidate_offsets_s.resize(n);
-  for (int i = 0; i < n; ++i) result.candidate_offsets_s[i] = options.search_min_s + i * step;
+// Video rates per track and bone (only the bones some allowed wearer has).
+struct TrackRates {
+  std::vector<std::vector<BoneRates>> rates;  // [track][bone]
+  std::vector<bool> usable;                   // per track: enough samples
+  int max_frame = -1;                         // the last video frame with a rate
+};
 
-  // Video rates per track and bone (only the bones some allowed wearer has).
-  std::vector<std::vector<BoneRates>> rates(K);
-  std::vector<bool> track_usable(K, false);
-  int max_frame = -1;
+TrackRates VideoRates(const std::vector<TimeOffsetWearer>& wearers,
+                      const std::vector<KeypointTrack>& tracks, double video_rate_hz,
+                      const TimeOffsetOptions& options) {
+  const int W = static_cast<int>(wearers.size());
+  const int K = static_cast<int>(tracks.size());
+  TrackRates r;
+  r.rates.resize(K);
+  r.usable.assign(K, false);
   for (int k = 0; k < K; ++k) {
     std::vector<int> bones;
     for (int w = 0; w < W; ++w) {
@@ -391,95 +399,118 @@ TimeOffsetResult EstimateTimeOffset(const std::vector<TimeOffsetWearer>& wearers
     }
     int usable = 0;
     for (int b : bones) {
-      rates[k].push_back(UsableRates(tracks[k], b, video_rate_hz, options));
-      usable += static_cast<int>(rates[k].back().rates.size());
-      if (!rates[k].back().frames.empty()) {
-        max_frame = std::max(max_frame, rates[k].back().frames.back());
+      r.rates[k].push_back(UsableRates(tracks[k], b, video_rate_hz, options));
+      usable += static_cast<int>(r.rates[k].back().rates.size());
+      if (!r.rates[k].back().frames.empty()) {
+        r.max_frame = std::max(r.max_frame, r.rates[k].back().frames.back());
       }
     }
-    track_usable[k] = usable > 0 && usable >= options.min_track_samples;
+    r.usable[k] = usable > 0 && usable >= options.min_track_samples;
+  }
+  return r;
+}
+
+// One (track bone, wearer limb) pair at one candidate: the Pearson correlation of the video
+// rates with the IMU's angular speed over their common frames, weighted by the count, into c.
+void AccumulatePair(const BoneRates& br, const std::vector<double>& imu_speed,
+                    const TimeOffsetOptions& options, Cell* c) {
+  double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
+  int m = 0;
+  for (size_t j = 0; j < br.frames.size(); ++j) {
+    const double b = imu_speed[br.frames[j]];
+    if (!std::isfinite(b)) continue;
+    const double a = br.rates[j];
+    sa += a;
+    sb += b;
+    saa += a * a;
+    sbb += b * b;
+    sab += a * b;
+    ++m;
+  }
+  if (m < options.min_pair_samples) return;
+  const double ma = sa / m, mb = sb / m;
+  const double va = std::max(0.0, saa / m - ma * ma);
+  const double vb = std::max(0.0, sbb / m - mb * mb);
+  const double min_var = options.min_signal_std_radps * options.min_signal_std_radps;
+  if (!(va >= min_var) || !(vb >= min_var) || va == 0.0 || vb == 0.0) return;
+  const double r = (sab / m - ma * mb) / std::sqrt(va * vb);
+  c->num += m * r;
+  c->den += m;
+  c->pairs += 1;
+}
+
+// The correlation sums per (candidate i, track k, wearer w), and the scores made of them.
+class Correlations {
+ public:
+  Correlations(int n, const std::vector<KeypointTrack>& tracks, const std::vector<bool>& usable,
+               int num_wearers, const TimeOffsetOptions& options)
+      : n_(n), K_(static_cast<int>(tracks.size())), W_(num_wearers), tracks_(tracks),
+        usable_(usable), options_(options), cells_(static_cast<size_t>(n) * K_ * W_) {}
+
+  Cell& at(int i, int k, int w) { return cells_[(static_cast<size_t>(i) * K_ + k) * W_ + w]; }
+  const Cell& at(int i, int k, int w) const {
+    return cells_[(static_cast<size_t>(i) * K_ + k) * W_ + w];
   }
 
-  // cells[(i · K + k) · W + w]
-  std::vector<Cell> cells(static_cast<size_t>(n) * K * W);
-  auto cell = [&](int i, int k, int w) -> Cell& {
-    return cells[(static_cast<size_t>(i) * K + k) * W + w];
-  };
-  const int span = RateSpanFrames(options, video_rate_hz);
-  const double span_s = span / video_rate_hz;
-  const int count = max_frame + span + 1;
-  std::vector<Eigen::Quaterniond> q;
-  std::vector<char> q_ok;
-  std::vector<double> imu_speed;
-  for (int i = 0; i < n && max_frame >= 0; ++i) {
-    const double tau = result.candidate_offsets_s[i];
-    for (int w = 0; w < W; ++w) {
-      for (const LimbImuSignal& s : wearers[w].limbs) {
-        SampleOrientations(s, tau, video_rate_hz, count, options.max_imu_gap_s, &q, &q_ok);
-        imu_speed.assign(max_frame + 1, kNaN);
-        for (int f = 0; f <= max_frame; ++f) {
-          if (q_ok[f] && q_ok[f + span]) imu_speed[f] = RelativeAngle(q[f], q[f + span]) / span_s;
-        }
-        for (int k = 0; k < K; ++k) {
-          if (!track_usable[k] || (tracks[k].wearer >= 0 && tracks[k].wearer != w)) continue;
-          for (const BoneRates& br : rates[k]) {
-            if (br.bone != s.bone) continue;
-            double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
-            int m = 0;
-            for (size_t j = 0; j < br.frames.size(); ++j) {
-              const double b = imu_speed[br.frames[j]];
-              if (!std::isfinite(b)) continue;
-              const double a = br.rates[j];
-              sa += a;
-              sb += b;
-              saa += a * a;
-              sbb += b * b;
-              sab += a * b;
-              ++m;
+  // Every wearer's limbs against every usable track allowed to be theirs, at every candidate.
+  void Fill(const std::vector<TimeOffsetWearer>& wearers, const TrackRates& rates,
+            const std::vector<double>& candidates, double video_rate_hz) {
+    const int span = RateSpanFrames(options_, video_rate_hz);
+    const double span_s = span / video_rate_hz;
+    const int max_frame = rates.max_frame;
+    const int count = max_frame + span + 1;
+    std::vector<Eigen::Quaterniond> q;
+    std::vector<char> q_ok;
+    std::vector<double> imu_speed;
+    for (int i = 0; i < n_ && max_frame >= 0; ++i) {
+      const double tau = candidates[i];
+      for (int w = 0; w < W_; ++w) {
+        for (const LimbImuSignal& s : wearers[w].limbs) {
+          SampleOrientations(s, tau, video_rate_hz, count, options_.max_imu_gap_s, &q, &q_ok);
+          imu_speed.assign(max_frame + 1, kNaN);
+          for (int f = 0; f <= max_frame; ++f) {
+            if (q_ok[f] && q_ok[f + span]) imu_speed[f] = RelativeAngle(q[f], q[f + span]) / span_s;
+          }
+          for (int k = 0; k < K_; ++k) {
+            if (!usable_[k] || (tracks_[k].wearer >= 0 && tracks_[k].wearer != w)) continue;
+            for (const BoneRates& br : rates.rates[k]) {
+              if (br.bone == s.bone) AccumulatePair(br, imu_speed, options_, &at(i, k, w));
             }
-            if (m < options.min_pair_samples) continue;
-            const double ma = sa / m, mb = sb / m;
-            const double va = std::max(0.0, saa / m - ma * ma);
-            const double vb = std::max(0.0, sbb / m - mb * mb);
-            const double min_var = options.min_signal_std_radps * options.min_signal_std_radps;
-            if (!(va >= min_var) || !(vb >= min_var) || va == 0.0 || vb == 0.0) continue;
-            const double r = (sab / m - ma * mb) / std::sqrt(va * vb);
-            Cell& c = cell(i, k, w);
-            c.num += m * r;
-            c.den += m;
-            c.pairs += 1;
           }
         }
       }
     }
   }
 
-  // Per candidate: the wearer each track is counted with (known, or best correlated).
-  auto best_wearer = [&](int i, int k) {
-    if (!track_usable[k]) return -1;
-    if (tracks[k].wearer >= 0) return cell(i, k, tracks[k].wearer).pairs > 0 ? tracks[k].wearer : -1;
+  // At candidate i: the wearer track k is counted with (known, or best correlated); −1: none.
+  int BestWearer(int i, int k) const {
+    if (!usable_[k]) return -1;
+    if (tracks_[k].wearer >= 0) return at(i, k, tracks_[k].wearer).pairs > 0 ? tracks_[k].wearer : -1;
     int best = -1;
     double best_r = -std::numeric_limits<double>::infinity();
-    for (int w = 0; w < W; ++w) {
-      const Cell& c = cell(i, k, w);
+    for (int w = 0; w < W_; ++w) {
+      const Cell& c = at(i, k, w);
       if (c.pairs > 0 && c.num / c.den > best_r) {
         best_r = c.num / c.den;
         best = w;
       }
     }
     return best;
-  };
-  auto score_curve = [&](const std::vector<int>& fixed_wearer, std::vector<double>* score,
-                         std::vector<CandidateCounts>* counts) {
-    score->assign(n, kNaN);
-    counts->assign(n, CandidateCounts{});
-    for (int i = 0; i < n; ++i) {
+  }
+
+  // The score per candidate over the tracks (each with fixed_wearer[k], or its best wearer when
+  // fixed_wearer is empty); NaN below min_total_samples.
+  void ScoreCurve(const std::vector<int>& fixed_wearer, std::vector<double>* score,
+                  std::vector<CandidateCounts>* counts) const {
+    score->assign(n_, kNaN);
+    counts->assign(n_, CandidateCounts{});
+    for (int i = 0; i < n_; ++i) {
       double num = 0.0, den = 0.0;
       CandidateCounts& cc = (*counts)[i];
-      for (int k = 0; k < K; ++k) {
-        const int w = fixed_wearer.empty() ? best_wearer(i, k) : fixed_wearer[k];
+      for (int k = 0; k < K_; ++k) {
+        const int w = fixed_wearer.empty() ? BestWearer(i, k) : fixed_wearer[k];
         if (w < 0) continue;
-        const Cell& c = cell(i, k, w);
+        const Cell& c = at(i, k, w);
         if (c.pairs == 0) continue;
         num += c.num;
         den += c.den;
@@ -487,46 +518,84 @@ TimeOffsetResult EstimateTimeOffset(const std::vector<TimeOffsetWearer>& wearers
         cc.pairs += c.pairs;
       }
       cc.samples = static_cast<int>(den);
-      if (den >= options.min_total_samples) (*score)[i] = num / den;
+      if (den >= options_.min_total_samples) (*score)[i] = num / den;
     }
-  };
+  }
+
+  // Track assignment at the combined grid peak: known, or the best positively correlated wearer.
+  std::vector<int> AssignTracks(int peak) const {
+    std::vector<int> wearer(K_, -1);
+    for (int k = 0; k < K_; ++k) {
+      if (!usable_[k]) continue;
+      if (tracks_[k].wearer >= 0) {
+        wearer[k] = tracks_[k].wearer;
+      } else if (peak >= 0) {
+        const int w = BestWearer(peak, k);
+        if (w >= 0 && at(peak, k, w).num > 0.0) wearer[k] = w;
+      }
+    }
+    return wearer;
+  }
+
+ private:
+  const int n_, K_, W_;
+  const std::vector<KeypointTrack>& tracks_;
+  const std::vector<bool>& usable_;
+  const TimeOffsetOptions& options_;
+  std::vector<Cell> cells_;
+};
+
+// Wearer w's estimate from the tracks assigned to it alone.
+TimeOffsetEstimate WearerEstimate(const Correlations& correlations, const TimeOffsetResult& result,
+                                  int w, double step, const TimeOffsetOptions& options) {
+  const int K = static_cast<int>(result.track_wearer.size());
+  std::vector<int> fixed(K, -1);
+  bool any = false;
+  for (int k = 0; k < K; ++k) {
+    if (result.track_wearer[k] == w) {
+      fixed[k] = w;
+      any = true;
+    }
+  }
+  if (!any) {
+    TimeOffsetEstimate e;
+    e.reason = "no track of this wearer (none known, none matched at the combined peak)";
+    return e;
+  }
+  std::vector<double> score;
+  std::vector<CandidateCounts> counts;
+  correlations.ScoreCurve(fixed, &score, &counts);
+  return AnalyzePeak(result.candidate_offsets_s, score, counts, step, options, nullptr);
+}
+
+}  // namespace
+
+TimeOffsetResult EstimateTimeOffset(const std::vector<TimeOffsetWearer>& wearers,
+                                    const std::vector<KeypointTrack>& tracks,
+                                    double video_rate_hz, const TimeOffsetOptions& options) {
+  CheckTimeOffsetInputs(wearers, tracks, video_rate_hz, options);
+  const int W = static_cast<int>(wearers.size());
+  const double step = GridStep(wearers, video_rate_hz, options);
+  const int n = static_cast<int>(
+      std::floor((options.search_max_s - options.search_min_s) / step + 1e-9)) + 1;
+  VIPCAP_CHECK(n >= 1 && n <= 1000000, "time offset grid of ", n, " candidates");
+
+  TimeOffsetResult result;
+  result.candidate_offsets_s.resize(n);
+  for (int i = 0; i < n; ++i) result.candidate_offsets_s[i] = options.search_min_s + i * step;
+
+  const TrackRates rates = VideoRates(wearers, tracks, video_rate_hz, options);
+  Correlations correlations(n, tracks, rates.usable, W, options);
+  correlations.Fill(wearers, rates, result.candidate_offsets_s, video_rate_hz);
 
   std::vector<CandidateCounts> counts;
-  score_curve({}, &result.combined_score, &counts);
+  correlations.ScoreCurve({}, &result.combined_score, &counts);
   int peak = -1;
   result.combined =
       AnalyzePeak(result.candidate_offsets_s, result.combined_score, counts, step, options, &peak);
-
-  // Track assignment at the combined grid peak.
-  result.track_wearer.assign(K, -1);
-  for (int k = 0; k < K; ++k) {
-    if (!track_usable[k]) continue;
-    if (tracks[k].wearer >= 0) {
-      result.track_wearer[k] = tracks[k].wearer;
-    } else if (peak >= 0) {
-      const int w = best_wearer(peak, k);
-      if (w >= 0 && cell(peak, k, w).num > 0.0) result.track_wearer[k] = w;
-    }
-  }
+  result.track_wearer = correlations.AssignTracks(peak);
   for (int w = 0; w < W; ++w) {
-    std::vector<int> fixed(K, -1);
-    bool any = false;
-    for (int k = 0; k < K; ++k) {
-      if (result.track_wearer[k] == w) {
-        fixed[k] = w;
-        any = true;
-      }
-    }
-    std::vector<double> score;
-    if (!any) {
-      TimeOffsetEstimate e;
-      e.reason = "no track of this wearer (none known, none matched at the combined peak)";
-      result.wearers.push_back(e);
-      continue;
-    }
-    score_curve(fixed, &score, &counts);
-    result.wearers.push_back(
-        AnalyzePeak(result.candidate_offsets_s, score, counts, step, options, nullptr));
+    result.wearers.push_back(WearerEstimate(correlations, result, w, step, options));
   }
   return result;
 }
