@@ -429,6 +429,216 @@ bool EvaluateJacobian(ceres::Problem* problem, const Variables& v,
   return true;
 }
 
+// The elimination's nodes: one per (person, frame) with free blocks, one per other free block.
+struct NodeGraph {
+  std::vector<int> node_of_block;            // per free block
+  std::vector<std::vector<int>> node_blocks;  // per node: its free blocks
+  std::vector<int> node_time;                 // state frame of a frame node, else −1
+  std::vector<int> node_person;               // person of a frame node, else −1
+  std::vector<std::vector<int>> frame_node;   // [p][t]: the frame's node, or −1
+  std::vector<int> column_block;              // per column of J: its free block
+  int max_frames = 0;
+  int size() const { return static_cast<int>(node_blocks.size()); }
+};
+
+NodeGraph BuildNodes(const Variables& v, const std::vector<JointUncertaintyRequest>& requests,
+                     int num_columns) {
+  const int P = static_cast<int>(requests.size());
+  const int nb = static_cast<int>(v.blocks.size());
+  NodeGraph g;
+  g.node_of_block.assign(nb, -1);
+  g.frame_node.resize(P);
+  for (int p = 0; p < P; ++p) {
+    g.frame_node[p].assign(requests[p].state->num_frames, -1);
+    g.max_frames = std::max(g.max_frames, requests[p].state->num_frames);
+  }
+  for (int p = 0; p < P; ++p) {
+    for (int t = 0; t < requests[p].state->num_frames; ++t) {
+      if (v.frame_blocks[p][t].empty()) continue;
+      g.frame_node[p][t] = static_cast<int>(g.node_blocks.size());
+      for (int b : v.frame_blocks[p][t]) g.node_of_block[b] = g.frame_node[p][t];
+      g.node_blocks.push_back(v.frame_blocks[p][t]);
+      g.node_time.push_back(t);
+      g.node_person.push_back(p);
+    }
+  }
+  for (int b = 0; b < nb; ++b) {
+    if (g.node_of_block[b] >= 0) continue;
+    g.node_of_block[b] = static_cast<int>(g.node_blocks.size());
+    g.node_blocks.push_back({b});
+    g.node_time.push_back(-1);
+    g.node_person.push_back(-1);
+  }
+  g.column_block.resize(num_columns);
+  for (int b = 0; b < nb; ++b) {
+    for (int c = 0; c < v.blocks[b].size; ++c) g.column_block[v.blocks[b].column + c] = b;
+  }
+  return g;
+}
+
+// Elimination order (the node at each position): time-major; every other node right after the
+// latest frame it shares a residual with (a camera after its video frame's state frames, the
+// similarity block last), nodes tied to no frame at the very end. This keeps L block-banded: a
+// node eliminated late but touched early would stay in the pattern of every column in between.
+std::vector<int> EliminationOrder(const ceres::CRSMatrix& J, const NodeGraph& g) {
+  const int N = g.size();
+  std::vector<int> key(N, -1);
+  for (int n = 0; n < N; ++n) key[n] = g.node_time[n];
+  std::vector<int> nodes;
+  for (int r = 0; r < J.num_rows; ++r) {
+    nodes.clear();
+    int latest = -1;
+    for (int idx = J.rows[r]; idx < J.rows[r + 1]; ++idx) {
+      const int n = g.node_of_block[g.column_block[J.cols[idx]]];
+      nodes.push_back(n);
+      latest = std::max(latest, g.node_time[n]);
+    }
+    for (int n : nodes) {
+      if (g.node_time[n] < 0) key[n] = std::max(key[n], latest);
+    }
+  }
+  std::vector<int> order(N);
+  for (int n = 0; n < N; ++n) order[n] = n;
+  auto sort_key = [&](int n) {
+    const bool other = g.node_time[n] < 0;
+    const long long t = other && key[n] < 0 ? static_cast<long long>(g.max_frames) + 1 : key[n];
+    return std::make_tuple(t, other ? 1 : 0, other ? n : g.node_person[n]);
+  };
+  std::sort(order.begin(), order.end(), [&](int a, int b) { return sort_key(a) < sort_key(b); });
+  return order;
+}
+
+// Where each column of J goes once the nodes are in elimination order.
+struct NodeLayout {
+  std::vector<int> node_size;                     // per position: columns
+  std::vector<int> node_of_column, local_of_column;  // per column of J: position, local offset
+  std::vector<std::vector<int>> block_local;      // per position: local offset of each block
+  std::vector<std::vector<int>> column_of_local;  // per position: column of J of each offset
+};
+
+NodeLayout LayOutNodes(const Variables& v, const NodeGraph& g, const std::vector<int>& order,
+                       int num_columns) {
+  const int N = g.size();
+  NodeLayout l;
+  l.node_size.assign(N, 0);
+  l.node_of_column.resize(num_columns);
+  l.local_of_column.resize(num_columns);
+  l.block_local.resize(N);
+  for (int k = 0; k < N; ++k) {
+    const int n = order[k];
+    for (int b : g.node_blocks[n]) {
+      l.block_local[k].push_back(l.node_size[k]);
+      for (int c = 0; c < v.blocks[b].size; ++c) {
+        l.node_of_column[v.blocks[b].column + c] = k;
+        l.local_of_column[v.blocks[b].column + c] = l.node_size[k] + c;
+      }
+      l.node_size[k] += v.blocks[b].size;
+    }
+  }
+  // Column index (in J) of each node's local offset q: for the pivot diagnostics.
+  l.column_of_local.resize(N);
+  for (int c = 0; c < num_columns; ++c) {
+    std::vector<int>& m = l.column_of_local[l.node_of_column[c]];
+    if (static_cast<int>(m.size()) <= l.local_of_column[c]) m.resize(l.local_of_column[c] + 1);
+    m[l.local_of_column[c]] = c;
+  }
+  return l;
+}
+
+// The Cholesky of JᵀJ (J freed first); false with the reason naming the undetermined column.
+bool FactorizeNormalEquations(ceres::CRSMatrix* J, const Variables& v, const NodeGraph& g,
+                              const NodeLayout& l,
+                              const std::vector<JointUncertaintyRequest>& requests,
+                              const JointUncertaintyOptions& options, SelectedInverse* si,
+                              JointUncertaintySummary* summary, std::string* reason) {
+  si->Analyze(*J);
+  si->Assemble(*J);
+  // Free the Jacobian before the factorisation.
+  std::vector<int>().swap(J->cols);
+  std::vector<int>().swap(J->rows);
+  std::vector<double>().swap(J->values);
+  summary->factor_megabytes = si->megabytes();
+  // Round-off on a true null direction grows with the elimination chain: measured |ratio| ≈
+  // (0.1–0.5)·ε·N on SIP's translation gauge for N = 20..7200 frame nodes (e.g. 5.6e-14 at
+  // 1800); 10·ε·N keeps a ≥ 20× margin over it.
+  const double tolerance =
+      std::max(options.rank_tolerance, 10.0 * std::numeric_limits<double>::epsilon() * g.size());
+  int bad_node = -1, bad_local = -1;
+  double bad_ratio = 0.0;
+  if (!si->Factorize(tolerance, &bad_node, &bad_local, &bad_ratio)) {
+    const int c = l.column_of_local[bad_node][bad_local];
+    const int b = g.column_block[c];
+    *reason = StrCat("rank-deficient Jacobian: ", Describe(v.blocks[b], b, requests), " component ",
+                     c - v.blocks[b].column,
+                     " is not determined once the parameters before it are (Cholesky pivot / "
+                     "diag(JᵀJ) = ", bad_ratio, " < tolerance ", tolerance,
+                     "): a gauge freedom or an unobserved combination, e.g. a translation "
+                     "nothing anchors");
+    return false;
+  }
+  summary->min_pivot_ratio = si->min_pivot_ratio();
+  return true;
+}
+
+// The requested frames' covariances out of the selected inverse, in the full (joints, trans)
+// layout of each person's frame.
+void InvertRequestedFrames(SelectedInverse* si, const Variables& v, const NodeGraph& g,
+                           const NodeLayout& l, const std::vector<int>& order,
+                           const std::vector<JointUncertaintyRequest>& requests,
+                           std::vector<std::vector<Eigen::MatrixXd>>* frame_cov) {
+  const int P = static_cast<int>(requests.size());
+  const int N = g.size();
+  std::vector<int> position(N);
+  for (int k = 0; k < N; ++k) position[order[k]] = k;
+  std::vector<char> wanted(N, 0);
+  for (int p = 0; p < P; ++p) {
+    for (int t : requests[p].frames) {
+      if (g.frame_node[p][t] >= 0) wanted[position[g.frame_node[p][t]]] = 1;
+    }
+  }
+  frame_cov->assign(P, {});
+  for (int p = 0; p < P; ++p) frame_cov->at(p).resize(requests[p].state->num_frames);
+  si->Invert(wanted, [&](int k, const Eigen::MatrixXd& cov) {
+    const int n = order[k];
+    const int p = g.node_person[n], t = g.node_time[n];
+    const int L = 3 * (requests[p].setup->num_active() + 1);
+    Eigen::MatrixXd full = Eigen::MatrixXd::Zero(L, L);
+    const std::vector<int>& blocks = g.node_blocks[n];
+    for (size_t a = 0; a < blocks.size(); ++a) {
+      for (size_t b = 0; b < blocks.size(); ++b) {
+        const FreeBlock& ba = v.blocks[blocks[a]];
+        const FreeBlock& bb = v.blocks[blocks[b]];
+        PlaceBlock(ba, bb, cov.block(l.block_local[k][a], l.block_local[k][b], ba.size, bb.size),
+                   &full);
+      }
+    }
+    (*frame_cov)[p][t] = std::move(full);
+  });
+}
+
+// Every requested frame's variances finite and ≥ 0.
+bool CheckFrameVariances(const std::vector<JointUncertaintyRequest>& requests,
+                         const std::vector<std::vector<Eigen::MatrixXd>>& frame_cov,
+                         std::string* reason) {
+  const int P = static_cast<int>(requests.size());
+  for (int p = 0; p < P; ++p) {
+    std::vector<char> frame_wanted(requests[p].state->num_frames, 0);
+    for (int t : requests[p].frames) frame_wanted[t] = 1;
+    for (int t = 0; t < requests[p].state->num_frames; ++t) {
+      if (!frame_wanted[t]) continue;
+      const Eigen::MatrixXd& c = frame_cov[p][t];
+      for (int q = 0; q < c.rows(); ++q) {
+        if (!std::isfinite(c(q, q)) || c(q, q) < 0.0) {
+          *reason = StrCat("person ", p, " frame ", t, ": non-finite or negative variance (",
+                           c(q, q), "): the normal equations are numerically singular");
+          return false;
+        }
+      }
+    }
+  }
+  return true;
+}
+
 // Frame parameter covariances [p][t] (only requested frames filled; empty = no free block) by
 // the selected inverse.
 bool CovarianceBySelectedInverse(ceres::Problem* problem, const Variables& v,
@@ -439,164 +649,14 @@ bool CovarianceBySelectedInverse(ceres::Problem* problem, const Variables& v,
   ceres::CRSMatrix J;
   if (!EvaluateJacobian(problem, v, requests, options, &J, summary, reason)) return false;
   const auto start = Clock::now();
-
-  // Nodes: one per (person, frame) with free blocks, one per other free block.
-  const int P = static_cast<int>(requests.size());
-  const int nb = static_cast<int>(v.blocks.size());
-  std::vector<int> node_of_block(nb, -1);
-  std::vector<std::vector<int>> node_blocks;
-  std::vector<int> node_time;    // state frame of a frame node, else −1
-  std::vector<int> node_person;  // person of a frame node, else −1
-  std::vector<std::vector<int>> frame_node(P);
-  int max_frames = 0;
-  for (int p = 0; p < P; ++p) {
-    frame_node[p].assign(requests[p].state->num_frames, -1);
-    max_frames = std::max(max_frames, requests[p].state->num_frames);
-  }
-  for (int p = 0; p < P; ++p) {
-    for (int t = 0; t < requests[p].state->num_frames; ++t) {
-      if (v.frame_blocks[p][t].empty()) continue;
-      frame_node[p][t] = static_cast<int>(node_blocks.size());
-      for (int b : v.frame_blocks[p][t]) node_of_block[b] = frame_node[p][t];
-      node_blocks.push_back(v.frame_blocks[p][t]);
-      node_time.push_back(t);
-      node_person.push_back(p);
-    }
-  }
-  for (int b = 0; b < nb; ++b) {
-    if (node_of_block[b] >= 0) continue;
-    node_of_block[b] = static_cast<int>(node_blocks.size());
-    node_blocks.push_back({b});
-    node_time.push_back(-1);
-    node_person.push_back(-1);
-  }
-  const int N = static_cast<int>(node_blocks.size());
-  std::vector<int> column_block(J.num_cols);
-  for (int b = 0; b < nb; ++b) {
-    for (int c = 0; c < v.blocks[b].size; ++c) column_block[v.blocks[b].column + c] = b;
-  }
-  // Elimination order: time-major; every other node right after the latest frame it shares a
-  // residual with (a camera after its video frame's state frames, the similarity block last),
-  // nodes tied to no frame at the very end. This keeps L block-banded: a node eliminated late
-  // but touched early would stay in the pattern of every column in between.
-  std::vector<int> key(N, -1);
-  for (int n = 0; n < N; ++n) key[n] = node_time[n];
-  {
-    std::vector<int> nodes;
-    for (int r = 0; r < J.num_rows; ++r) {
-      nodes.clear();
-      int latest = -1;
-      for (int idx = J.rows[r]; idx < J.rows[r + 1]; ++idx) {
-        const int n = node_of_block[column_block[J.cols[idx]]];
-        nodes.push_back(n);
-        latest = std::max(latest, node_time[n]);
-      }
-      for (int n : nodes) {
-        if (node_time[n] < 0) key[n] = std::max(key[n], latest);
-      }
-    }
-  }
-  std::vector<int> order(N);
-  for (int n = 0; n < N; ++n) order[n] = n;
-  auto sort_key = [&](int n) {
-    const bool other = node_time[n] < 0;
-    const long long t = other && key[n] < 0 ? static_cast<long long>(max_frames) + 1 : key[n];
-    return std::make_tuple(t, other ? 1 : 0, other ? n : node_person[n]);
-  };
-  std::sort(order.begin(), order.end(), [&](int a, int b) { return sort_key(a) < sort_key(b); });
-  std::vector<int> position(N);
-  for (int k = 0; k < N; ++k) position[order[k]] = k;
-
-  std::vector<int> node_size(N, 0);
-  std::vector<int> node_of_column(J.num_cols), local_of_column(J.num_cols);
-  std::vector<std::vector<int>> block_local(N);  // per position: local offset of each block
-  for (int k = 0; k < N; ++k) {
-    const int n = order[k];
-    for (int b : node_blocks[n]) {
-      block_local[k].push_back(node_size[k]);
-      for (int c = 0; c < v.blocks[b].size; ++c) {
-        node_of_column[v.blocks[b].column + c] = k;
-        local_of_column[v.blocks[b].column + c] = node_size[k] + c;
-      }
-      node_size[k] += v.blocks[b].size;
-    }
-  }
-  // Column index (in J) of each node's local offset q: for the pivot diagnostics.
-  std::vector<std::vector<int>> column_of_local(N);
-  for (int c = 0; c < J.num_cols; ++c) {
-    std::vector<int>& m = column_of_local[node_of_column[c]];
-    if (static_cast<int>(m.size()) <= local_of_column[c]) m.resize(local_of_column[c] + 1);
-    m[local_of_column[c]] = c;
-  }
-  summary->num_nodes = N;
-
-  SelectedInverse si(node_size, node_of_column, local_of_column);
-  si.Analyze(J);
-  si.Assemble(J);
-  // Free the Jacobian before the factorisation.
-  std::vector<int>().swap(J.cols);
-  std::vector<int>().swap(J.rows);
-  std::vector<double>().swap(J.values);
-  summary->factor_megabytes = si.megabytes();
-  // Round-off on a true null direction grows with the elimination chain: measured |ratio| ≈
-  // (0.1–0.5)·ε·N on SIP's translation gauge for N = 20..7200 frame nodes (e.g. 5.6e-14 at
-  // 1800); 10·ε·N keeps a ≥ 20× margin over it.
-  const double tolerance =
-      std::max(options.rank_tolerance, 10.0 * std::numeric_limits<double>::epsilon() * N);
-  int bad_node = -1, bad_local = -1;
-  double bad_ratio = 0.0;
-  if (!si.Factorize(tolerance, &bad_node, &bad_local, &bad_ratio)) {
-    const int c = column_of_local[bad_node][bad_local];
-    const int b = column_block[c];
-    *reason = StrCat("rank-deficient Jacobian: ", Describe(v.blocks[b], b, requests), " component ",
-                     c - v.blocks[b].column,
-                     " is not determined once the parameters before it are (Cholesky pivot / "
-                     "diag(JᵀJ) = ", bad_ratio, " < tolerance ", tolerance,
-                     "): a gauge freedom or an unobserved combination, e.g. a translation "
-                     "nothing anchors");
-    return false;
-  }
-  summary->min_pivot_ratio = si.min_pivot_ratio();
-  std::vector<char> wanted(N, 0);
-  std::vector<std::vector<char>> frame_wanted(P);
-  for (int p = 0; p < P; ++p) {
-    frame_wanted[p].assign(requests[p].state->num_frames, 0);
-    for (int t : requests[p].frames) {
-      frame_wanted[p][t] = 1;
-      if (frame_node[p][t] >= 0) wanted[position[frame_node[p][t]]] = 1;
-    }
-  }
-  frame_cov->assign(P, {});
-  for (int p = 0; p < P; ++p) frame_cov->at(p).resize(requests[p].state->num_frames);
-  si.Invert(wanted, [&](int k, const Eigen::MatrixXd& cov) {
-    const int n = order[k];
-    const int p = node_person[n], t = node_time[n];
-    const int L = 3 * (requests[p].setup->num_active() + 1);
-    Eigen::MatrixXd full = Eigen::MatrixXd::Zero(L, L);
-    const std::vector<int>& blocks = node_blocks[n];
-    for (size_t a = 0; a < blocks.size(); ++a) {
-      for (size_t b = 0; b < blocks.size(); ++b) {
-        const FreeBlock& ba = v.blocks[blocks[a]];
-        const FreeBlock& bb = v.blocks[blocks[b]];
-        PlaceBlock(ba, bb, cov.block(block_local[k][a], block_local[k][b], ba.size, bb.size),
-                   &full);
-      }
-    }
-    (*frame_cov)[p][t] = std::move(full);
-  });
-  for (int p = 0; p < P; ++p) {
-    for (int t = 0; t < requests[p].state->num_frames; ++t) {
-      if (!frame_wanted[p][t]) continue;
-      const Eigen::MatrixXd& c = (*frame_cov)[p][t];
-      for (int q = 0; q < c.rows(); ++q) {
-        if (!std::isfinite(c(q, q)) || c(q, q) < 0.0) {
-          *reason = StrCat("person ", p, " frame ", t, ": non-finite or negative variance (",
-                           c(q, q), "): the normal equations are numerically singular");
-          return false;
-        }
-      }
-    }
-  }
+  const NodeGraph g = BuildNodes(v, requests, J.num_cols);
+  const std::vector<int> order = EliminationOrder(J, g);
+  const NodeLayout l = LayOutNodes(v, g, order, J.num_cols);
+  summary->num_nodes = g.size();
+  SelectedInverse si(l.node_size, l.node_of_column, l.local_of_column);
+  if (!FactorizeNormalEquations(&J, v, g, l, requests, options, &si, summary, reason)) return false;
+  InvertRequestedFrames(&si, v, g, l, order, requests, frame_cov);
+  if (!CheckFrameVariances(requests, *frame_cov, reason)) return false;
   summary->covariance_s = Seconds(start);
   return true;
 }
