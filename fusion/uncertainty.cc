@@ -8,6 +8,7 @@
 #include <set>
 #include <tuple>
 #include <unordered_map>
+#include <unordered_set>
 #include <utility>
 
 #include <ceres/covariance.h>
@@ -74,6 +75,29 @@ struct Variables {
   int num_columns = 0;
 };
 
+// Every parameter block in the order the problem's residual blocks first use it (the order the
+// problem was built in), then any block no residual uses. Problem::GetParameterBlocks alone
+// orders by address, which changes from run to run, and with it the covariance's last digits.
+std::vector<double*> OtherBlocksInProblemOrder(ceres::Problem* problem) {
+  std::vector<double*> ordered;
+  std::unordered_set<const double*> seen;
+  std::vector<ceres::ResidualBlockId> residuals;
+  problem->GetResidualBlocks(&residuals);
+  std::vector<double*> blocks;
+  for (ceres::ResidualBlockId id : residuals) {
+    problem->GetParameterBlocksForResidualBlock(id, &blocks);
+    for (double* b : blocks) {
+      if (seen.insert(b).second) ordered.push_back(b);
+    }
+  }
+  std::vector<double*> all;
+  problem->GetParameterBlocks(&all);
+  for (double* b : all) {
+    if (seen.insert(b).second) ordered.push_back(b);
+  }
+  return ordered;
+}
+
 Variables CollectVariables(ceres::Problem* problem,
                            const std::vector<JointUncertaintyRequest>& requests) {
   Variables v;
@@ -137,9 +161,7 @@ Variables CollectVariables(ceres::Problem* problem,
     VIPCAP_CHECK(present > 0, "uncertainty request ", p,
                  ": none of its parameter blocks is in the problem");
   }
-  std::vector<double*> all;
-  problem->GetParameterBlocks(&all);
-  for (double* values : all) {
+  for (double* values : OtherBlocksInProblemOrder(problem)) {
     if (claimed.count(values) || problem->IsParameterBlockConstant(values)) continue;
     const int size = problem->ParameterBlockTangentSize(values);
     if (size == 0) continue;
@@ -401,7 +423,10 @@ bool EvaluateJacobian(ceres::Problem* problem, const Variables& v,
   ceres::Problem::EvaluateOptions eval;
   for (const FreeBlock& b : v.blocks) eval.parameter_blocks.push_back(b.values);
   eval.apply_loss_function = options.apply_loss_function;
-  eval.num_threads = options.num_threads;
+  // One thread: Ceres' multi-threaded Evaluate is not bitwise reproducible (its per-thread
+  // accumulation order varies); with several threads identical runs gave joint stds that differed
+  // in the 9th digit (tests/pipeline/golden_test.cc compares them bit for bit).
+  eval.num_threads = 1;
   double cost = 0.0;
   if (!problem->Evaluate(eval, &cost, nullptr, nullptr, J)) {
     *reason = "ceres::Problem::Evaluate failed at the solution (a cost function returned false)";
