@@ -14,20 +14,13 @@
 #include "core/file_util.h"
 #include "core/npy.h"
 #include "pipeline/demo.h"
+#include "pipeline/stage_loop.h"  // Fingerprint: FNV-1a
 #include "test_util.h"
 
 namespace vipcap {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::string Fnv1a(const std::vector<uint8_t>& bytes) {
-  uint64_t h = 1469598103934665603ULL;
-  for (uint8_t b : bytes) h = (h ^ b) * 1099511628211ULL;
-  char buf[17];
-  std::snprintf(buf, sizeof(buf), "%016llx", static_cast<unsigned long long>(h));
-  return buf;
-}
 
 // vipcap_residual_stats without its timing columns (names ending in "_s": wall-clock seconds).
 std::vector<uint8_t> WithoutTimings(const NpzFile& npz) {
@@ -56,7 +49,9 @@ nlohmann::json Digests(const std::string& root, const DemoReport& report) {
       std::vector<uint8_t> bytes = key == "vipcap_residual_stats" ? WithoutTimings(npz) : a.data;
       const std::string head = a.Descr() + a.ShapeString();
       bytes.insert(bytes.end(), head.begin(), head.end());
-      arrays[rel + "[" + key + "]"] = Fnv1a(bytes);
+      Fingerprint digest("");
+      digest.Add(std::string(bytes.begin(), bytes.end()));
+      arrays[rel + "[" + key + "]"] = digest.Hex();
     }
   }
   nlohmann::json table = nlohmann::json::object();
