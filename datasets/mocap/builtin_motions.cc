@@ -35,6 +35,17 @@ constexpr int kGaitCyclesPerCircle = 8;      // turn: one revolution every 8 gai
 constexpr double kDefaultSquatCycle = 3.0;   // s
 constexpr double kDefaultArmRaiseCycle = 4.0;  // s
 constexpr double kArmDown = 72.0 * kDeg;     // shoulder rotation from the T-pose to arms down
+// Postures away from walking (the foreign bench profile, docs/synthesis.md "Motions").
+constexpr double kDefaultCrouchCycle = 8.0;  // s: 0.5 stand, 1 down, 5 hold, 1 up, 0.5 stand
+constexpr double kCrouchStand = 0.5, kCrouchRamp = 1.0, kCrouchHold = 5.0;  // s
+constexpr double kCrouchHipFlexion = 47.5 * kDeg;   // design hip flexion (pelvis → thigh)
+constexpr double kCrouchKneeFlexion = 74.0 * kDeg;  // design knee flexion
+constexpr double kCrouchPelvisTilt = 5.0 * kDeg;    // pelvis pitched forward
+constexpr double kCrouchSpine1 = 35.0 * kDeg;       // lower-back flexion
+constexpr double kDefaultKneelCycle = 4.0;          // s: one sway period
+constexpr double kKneelKneeFlexion = 105.0 * kDeg;  // thighs vertical, shins back on the floor
+constexpr double kKneelKneeHeight = 0.07;           // knee joint above the floor (m)
+constexpr double kDefaultOverheadCycle = 4.0;       // s: one sway period
 
 Eigen::Matrix3d Rx(double a) { return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX()).toRotationMatrix(); }
 Eigen::Matrix3d Ry(double a) { return Eigen::AngleAxisd(a, Eigen::Vector3d::UnitY()).toRotationMatrix(); }
@@ -296,6 +307,99 @@ Targets ArmRaiseTargets(const Body& body, double cycle, double time) {
   return t;
 }
 
+// 0 → 1 (minimum jerk) → held → 0 over one cycle: `stand` s at 0, `ramp` s up, `hold` s at 1,
+// `ramp` s down, the rest of the cycle at 0.
+double HoldProfile(double time, double cycle, double stand, double ramp, double hold) {
+  const double u = time - cycle * std::floor(time / cycle);
+  if (u < stand) return 0.0;
+  if (u < stand + ramp) return MinimumJerk((u - stand) / ramp);
+  if (u < stand + ramp + hold) return 1.0;
+  if (u < stand + 2.0 * ramp + hold) return 1.0 - MinimumJerk((u - stand - ramp - hold) / ramp);
+  return 0.0;
+}
+
+// crouch: the legs at hip flexion d·h, knee flexion d·κ (pelvis tilted d·tilt), the pelvis
+// placed by forward kinematics so that both ankles stay at their rest positions (mean of the
+// two legs; the IK then makes them exact), the trunk flexed (spine1 +35°), arms forward. d
+// follows HoldProfile (phases scaled by cycle / 8 s); while held the pelvis sways (±1 cm
+// sideways, ±0.5 cm fore-aft, ±1.5° roll, period cycle / 4), scaled by d.
+Targets CrouchTargets(const Body& body, double cycle, double time) {
+  Targets t = StandingTargets(body);
+  const double scale = cycle / kDefaultCrouchCycle;
+  const double d = HoldProfile(time, cycle, kCrouchStand * scale, kCrouchRamp * scale,
+                               kCrouchHold * scale);
+  const double s = std::sin(2.0 * kPi * time / (0.25 * cycle));
+  const double c = std::cos(2.0 * kPi * time / (0.25 * cycle));
+  const Eigen::Matrix3d pelvis_rot = Rx(kCrouchPelvisTilt * d) * Rz(1.5 * kDeg * d * s);
+  const Eigen::Matrix3d thigh_rot = pelvis_rot * Rx(-kCrouchHipFlexion * d);
+  const Eigen::Matrix3d shin_rot = thigh_rot * Rx(kCrouchKneeFlexion * d);
+  Eigen::Vector3d pelvis = Eigen::Vector3d::Zero();
+  for (int k = 0; k < 2; ++k) {
+    const Eigen::Vector3d ankle_from_pelvis = pelvis_rot * (body.J(kHip[k]) - body.J(kPelvis)) +
+                                              thigh_rot * (body.J(kKnee[k]) - body.J(kHip[k])) +
+                                              shin_rot * (body.J(kAnkle[k]) - body.J(kKnee[k]));
+    pelvis += 0.5 * (t.ankle[k] - ankle_from_pelvis);
+  }
+  t.pelvis = pelvis + d * Eigen::Vector3d(0.01 * s, 0.0, 0.005 * c);
+  t.world_from_pelvis = pelvis_rot;
+  t.local[kSpine1] = Rx(kCrouchSpine1 * d);
+  t.local[kSpine2] = Rx(5.0 * kDeg * d) * Rz(-0.5 * kDeg * d * s);
+  t.local[kNeck] = Rx(-20.0 * kDeg * d);  // the gaze stays roughly level
+  t.local[kHead] = Rx(-15.0 * kDeg * d);
+  t.local[kLeftShoulder] = SlerpMatrix(Rz(-kArmDown), Ry(-60.0 * kDeg) * Rz(-30.0 * kDeg), d);
+  t.local[kRightShoulder] = SlerpMatrix(Rz(kArmDown), Ry(60.0 * kDeg) * Rz(30.0 * kDeg), d);
+  t.local[kLeftElbow] = Ry(-(10.0 + 20.0 * d) * kDeg);
+  t.local[kRightElbow] = Ry((10.0 + 20.0 * d) * kDeg);
+  return t;  // feet flat and planted at rest
+}
+
+// kneel: kneeling on both knees from the first frame on (no transition: a capture's calibration
+// blend goes from the T-pose straight into it): thighs vertical, knees kKneelKneeHeight above
+// the floor, shins back (knee flexion 105°), feet on their toes; the trunk upright with arms
+// down. A slow sway (period cycle / 2): pelvis ±1 cm sideways, spine roll ±2°, head ±3° yaw.
+Targets KneelTargets(const Body& body, double cycle, double time) {
+  Targets t;
+  const double s = std::sin(2.0 * kPi * time / (0.5 * cycle));
+  const double c = std::cos(2.0 * kPi * time / (0.5 * cycle));
+  const double pelvis_y = kKneelKneeHeight - 0.5 * (body.J(kLeftKnee).y() + body.J(kRightKnee).y()) +
+                          body.j0.y();
+  t.pelvis = body.Origin() + Eigen::Vector3d(0.01 * s, pelvis_y, 0.0);
+  t.world_from_pelvis = Rz(1.0 * kDeg * s);
+  const Eigen::Matrix3d shin_rot = Rx(kKneelKneeFlexion);
+  for (int k = 0; k < 2; ++k) {
+    const Eigen::Vector3d knee = t.pelvis + t.world_from_pelvis * (body.J(kKnee[k]) - body.J(kPelvis));
+    t.ankle[k] = knee + shin_rot * (body.J(kAnkle[k]) - body.J(kKnee[k]));
+    t.world_from_foot[k] = shin_rot * Rx(-10.0 * kDeg);  // ankle 10° plantarflexed
+    t.local[kToe[k]] = Rx(-35.0 * kDeg);                   // toes bent on the floor
+  }
+  for (int j : {kSpine1, kSpine2, kSpine3}) t.local[j] = Rz(-(1.0 + 2.0 * s) / 3.0 * kDeg);
+  t.local[kHead] = Ry(3.0 * kDeg * c);
+  t.local[kLeftShoulder] = Rz(-kArmDown + 5.0 * kDeg);
+  t.local[kRightShoulder] = Rz(kArmDown - 5.0 * kDeg);
+  t.local[kLeftElbow] = Ry(-15.0 * kDeg);
+  t.local[kRightElbow] = Ry(15.0 * kDeg);
+  return t;
+}
+
+// arms_overhead: standing with both arms held overhead from the first frame on (the end pose
+// of arm_raise: collar 15°, shoulders 75° above horizontal, in the frontal plane), swaying
+// slowly: arms ±4° fore-aft, trunk ±2° side bend (period cycle / 2). The pelvis stays put: a
+// sideways shift would take the straight legs through full extension, where the knee IK is
+// not smooth.
+Targets ArmsOverheadTargets(const Body& body, double cycle, double time) {
+  Targets t = StandingTargets(body);
+  const double s = std::sin(2.0 * kPi * time / (0.5 * cycle));
+  const double c = std::cos(2.0 * kPi * time / (0.5 * cycle));
+  for (int j : {kSpine1, kSpine2, kSpine3}) t.local[j] = Rz(-2.0 / 3.0 * kDeg * s);
+  t.local[kLeftCollar] = Rz(15.0 * kDeg);
+  t.local[kRightCollar] = Rz(-15.0 * kDeg);
+  t.local[kLeftShoulder] = Rx(4.0 * kDeg * c) * Rz(75.0 * kDeg);
+  t.local[kRightShoulder] = Rx(-4.0 * kDeg * c) * Rz(-75.0 * kDeg);
+  t.local[kLeftElbow] = Ry(-5.0 * kDeg);
+  t.local[kRightElbow] = Ry(5.0 * kDeg);
+  return t;
+}
+
 void CheckName(const std::string& name) {
   const std::vector<std::string> names = BuiltinMotionNames();
   if (std::find(names.begin(), names.end(), name) != names.end()) return;
@@ -313,7 +417,9 @@ bool BuiltinMotionOptions::Check() const {
   return std::isfinite(sole_y) && std::isfinite(cycle_seconds) && cycle_seconds >= 0.0;
 }
 
-std::vector<std::string> BuiltinMotionNames() { return {"walk", "turn", "squat", "arm_raise"}; }
+std::vector<std::string> BuiltinMotionNames() {
+  return {"walk", "turn", "squat", "arm_raise", "crouch", "kneel", "arms_overhead"};
+}
 
 double BuiltinMotionCycle(const std::string& name, const BuiltinMotionOptions& options) {
   CheckName(name);
@@ -321,6 +427,9 @@ double BuiltinMotionCycle(const std::string& name, const BuiltinMotionOptions& o
   if (name == "walk") return c > 0.0 ? c : kDefaultGaitCycle;
   if (name == "turn") return kGaitCyclesPerCircle * (c > 0.0 ? c : kDefaultGaitCycle);
   if (name == "squat") return c > 0.0 ? c : kDefaultSquatCycle;
+  if (name == "crouch") return c > 0.0 ? c : kDefaultCrouchCycle;
+  if (name == "kneel") return c > 0.0 ? c : kDefaultKneelCycle;
+  if (name == "arms_overhead") return c > 0.0 ? c : kDefaultOverheadCycle;
   return c > 0.0 ? c : kDefaultArmRaiseCycle;
 }
 
@@ -353,6 +462,12 @@ Motion MakeBuiltinMotion(const std::string& name, double fps, double seconds,
       targets = WalkTargets(body, gait, path, time);
     } else if (name == "squat") {
       targets = SquatTargets(body, cycle, time);
+    } else if (name == "crouch") {
+      targets = CrouchTargets(body, cycle, time);
+    } else if (name == "kneel") {
+      targets = KneelTargets(body, cycle, time);
+    } else if (name == "arms_overhead") {
+      targets = ArmsOverheadTargets(body, cycle, time);
     } else {
       targets = ArmRaiseTargets(body, cycle, time);
     }

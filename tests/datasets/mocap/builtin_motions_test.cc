@@ -24,12 +24,14 @@ double Angle(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
 }
 
 TEST(BuiltinMotionsTest, NamesAndUnknownName) {
-  EXPECT_EQ(BuiltinMotionNames(), (std::vector<std::string>{"walk", "turn", "squat", "arm_raise"}));
+  EXPECT_EQ(BuiltinMotionNames(), (std::vector<std::string>{"walk", "turn", "squat", "arm_raise",
+                                                           "crouch", "kneel", "arms_overhead"}));
   try {
     MakeBuiltinMotion("moonwalk", 30.0, 1.0);
     ADD_FAILURE();
   } catch (const Error& e) {
-    EXPECT_STREQ(e.what(), "unknown built-in motion 'moonwalk' (known: walk, turn, squat, arm_raise)");
+    EXPECT_STREQ(e.what(), "unknown built-in motion 'moonwalk' (known: walk, turn, squat, arm_raise, "
+                 "crouch, kneel, arms_overhead)");
   }
   const Motion m = MakeBuiltinMotion("walk", 30.0, 2.0);
   EXPECT_EQ(m.num_frames(), 60);
@@ -126,7 +128,8 @@ JointAngle AngleOf(const Motion& m, int frame, int j) {
 
 TEST(BuiltinMotionsTest, JointAnglesInHumanRanges) {
   // Generous ranges of motion (AAOS): hip ≤ 120°, knee flexion 0–140° only (no
-  // hyperextension, about +x = SMPL's flexion), ankle ≤ 45°, spine segments ≤ 30°, neck and
+  // hyperextension, about +x = SMPL's flexion), ankle ≤ 45°, spine1 ≤ 40° (the crouch flexes
+  // the lower back by 35°; AAOS thoracolumbar flexion is ≈ 80° in all), spine2/3 ≤ 30°, neck and
   // head ≤ 40°, collar ≤ 30°, shoulder ≤ 170°, elbow ≤ 145°, wrist and hand ≤ 60°.
   struct Limit {
     int joint;
@@ -134,7 +137,7 @@ TEST(BuiltinMotionsTest, JointAnglesInHumanRanges) {
   };
   const Limit limits[] = {{kLeftHip, 120},      {kRightHip, 120},      {kLeftKnee, 140},
                           {kRightKnee, 140},    {kLeftAnkle, 45},      {kRightAnkle, 45},
-                          {kLeftFoot, 40},      {kRightFoot, 40},      {kSpine1, 30},
+                          {kLeftFoot, 40},      {kRightFoot, 40},      {kSpine1, 40},
                           {kSpine2, 30},        {kSpine3, 30},         {kNeck, 40},
                           {kHead, 40},          {kLeftCollar, 30},     {kRightCollar, 30},
                           {kLeftShoulder, 170}, {kRightShoulder, 170}, {kLeftElbow, 145},
@@ -310,6 +313,68 @@ TEST(BuiltinMotionsTest, SkinnedFeetStayOnTheFloor) {
                 name, worst_sole, lowest);
     EXPECT_LT(worst_sole, 0.03);
     EXPECT_GT(lowest, -0.03);
+  }
+}
+
+// crouch: while held (1.5 s … 6 s of the 8 s cycle) hip flexion 45–50° and knee flexion
+// 70–78° on both legs, spine1 +35°, the ankles planted; it starts and ends standing.
+TEST(BuiltinMotionsTest, CrouchHoldsTheStatedAngles) {
+  const Motion m = MakeBuiltinMotion("crouch", 30.0, BuiltinMotionCycle("crouch"));
+  EXPECT_DOUBLE_EQ(BuiltinMotionCycle("crouch"), 8.0);
+  double min_hip = 1e9, max_hip = 0.0, min_knee = 1e9, max_knee = 0.0;
+  for (int i = 45; i <= 180; ++i) {
+    for (int k = 0; k < 2; ++k) {
+      const double hip = AngleOf(m, i, k == 0 ? kLeftHip : kRightHip).angle / kDeg;
+      const double knee = AngleOf(m, i, k == 0 ? kLeftKnee : kRightKnee).angle / kDeg;
+      min_hip = std::min(min_hip, hip);
+      max_hip = std::max(max_hip, hip);
+      min_knee = std::min(min_knee, knee);
+      max_knee = std::max(max_knee, knee);
+    }
+    EXPECT_NEAR(AngleOf(m, i, kSpine1).about_x / kDeg, 35.0, 1e-6);
+  }
+  std::printf("[ crouch ] held: hip %.1f–%.1f deg, knee %.1f–%.1f deg\n", min_hip, max_hip, min_knee,
+              max_knee);
+  EXPECT_GE(min_hip, 45.0);
+  EXPECT_LE(max_hip, 50.0);
+  EXPECT_GE(min_knee, 70.0);
+  EXPECT_LE(max_knee, 78.0);
+  EXPECT_LT(AngleOf(m, 0, kLeftKnee).angle, 1e-9);  // standing at the start
+  // Planted: the ankle joints do not move over the cycle (posed by the built-in model).
+  const BodyModel& model = BuiltinBodyModel();
+  const BodyEvaluation first = EvaluateBody(model, m.poses.row(0).transpose(), Eigen::VectorXd(),
+                                            m.trans.row(0).transpose());
+  for (int i = 0; i < m.num_frames(); i += 10) {
+    const BodyEvaluation e = EvaluateBody(model, m.poses.row(i).transpose(), Eigen::VectorXd(),
+                                          m.trans.row(i).transpose());
+    for (int ankle : {kLeftAnkle, kRightAnkle}) {
+      EXPECT_LT((e.joints.row(ankle) - first.joints.row(ankle)).norm(), 1e-6) << "frame " << i;
+    }
+  }
+}
+
+// kneel: knees 7 cm above the floor, thighs about vertical, knee flexion ≈ 105°, held from the
+// first frame; arms_overhead: both wrists above the head throughout.
+TEST(BuiltinMotionsTest, KneelAndArmsOverheadAreHeldPostures) {
+  const BodyModel& model = BuiltinBodyModel();
+  const Motion kneel = MakeBuiltinMotion("kneel", 30.0, BuiltinMotionCycle("kneel"));
+  for (int i = 0; i < kneel.num_frames(); i += 5) {
+    const BodyEvaluation e = EvaluateBody(model, kneel.poses.row(i).transpose(), Eigen::VectorXd(),
+                                          kneel.trans.row(i).transpose());
+    for (int k = 0; k < 2; ++k) {
+      const int knee = k == 0 ? kLeftKnee : kRightKnee, hip = k == 0 ? kLeftHip : kRightHip;
+      EXPECT_NEAR(e.joints(knee, 1), 0.07, 0.01) << "frame " << i;
+      EXPECT_NEAR(AngleOf(kneel, i, knee).angle / kDeg, 105.0, 3.0) << "frame " << i;
+      const Eigen::Vector3d thigh = (e.joints.row(knee) - e.joints.row(hip)).transpose();
+      EXPECT_GT(-thigh.normalized().y(), std::cos(15.0 * kDeg)) << "thigh about vertical, frame " << i;
+    }
+  }
+  const Motion arms = MakeBuiltinMotion("arms_overhead", 30.0, BuiltinMotionCycle("arms_overhead"));
+  for (int i = 0; i < arms.num_frames(); i += 5) {
+    const BodyEvaluation e = EvaluateBody(model, arms.poses.row(i).transpose(), Eigen::VectorXd(),
+                                          arms.trans.row(i).transpose());
+    EXPECT_GT(e.joints(kLeftWrist, 1), e.joints(kHead, 1) + 0.1) << "frame " << i;
+    EXPECT_GT(e.joints(kRightWrist, 1), e.joints(kHead, 1) + 0.1) << "frame " << i;
   }
 }
 
