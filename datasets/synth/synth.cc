@@ -83,12 +83,14 @@ const char* SynthProfileName(SynthProfile profile) {
     case SynthProfile::kClean: return "clean";
     case SynthProfile::kRealistic: return "realistic";
     case SynthProfile::kHarsh: return "harsh";
+    case SynthProfile::kForeign: return "foreign";
   }
   return "?";
 }
 
 bool ParseSynthProfile(const std::string& name, SynthProfile* profile) {
-  for (SynthProfile p : {SynthProfile::kClean, SynthProfile::kRealistic, SynthProfile::kHarsh}) {
+  for (SynthProfile p : {SynthProfile::kClean, SynthProfile::kRealistic, SynthProfile::kHarsh,
+                         SynthProfile::kForeign}) {
     if (name == SynthProfileName(p)) {
       *profile = p;
       return true;
@@ -125,6 +127,17 @@ NoiseProfile MakeNoiseProfile(SynthProfile profile) {
   n.occlusion = true;
   n.occluded_miss_prob = 0.7;
   if (profile == SynthProfile::kRealistic) return n;
+  if (profile == SynthProfile::kForeign) {
+    // realistic noise, but a generator unlike the solver's model: sites 3–6 cm off the
+    // landmarks, straps rotated U(15°, 45°), OpenPose-like keypoints with their own noise.
+    n.sensor_offset_deg = 30.0;
+    n.sensor_site_offset_min_m = 0.03;
+    n.sensor_site_offset_max_m = 0.06;
+    n.keypoint_offset_scale = 1.0;
+    n.keypoint_offset_jitter_m = 0.01;
+    n.per_keypoint_noise = true;
+    return n;
+  }
   // harsh: 2–3× realistic, magnetic disturbances, more swaps and misses.
   n.orientation_noise_deg = 1.5;
   n.heading_drift_deg = 8.0;
@@ -171,7 +184,11 @@ bool NoiseProfile::Check(std::string* problem) const {
       {"keypoint_outlier_px", keypoint_outlier_px},
       {"occlusion_margin_m", occlusion_margin_m},
       {"self_occlusion_margin_m", self_occlusion_margin_m},
-      {"occluded_noise_factor", occluded_noise_factor}};
+      {"occluded_noise_factor", occluded_noise_factor},
+      {"sensor_site_offset_min_m", sensor_site_offset_min_m},
+      {"sensor_site_offset_max_m", sensor_site_offset_max_m},
+      {"keypoint_offset_scale", keypoint_offset_scale},
+      {"keypoint_offset_jitter_m", keypoint_offset_jitter_m}};
   for (const auto& [key, value] : non_negative) {
     if (!std::isfinite(value) || value < 0.0) return fail(StrCat(key, ": ", value, " must be ≥ 0"));
   }
@@ -198,6 +215,12 @@ bool NoiseProfile::Check(std::string* problem) const {
   }
   if (poor_confidence_max < 0.05) return fail("poor_confidence_max: must be ≥ 0.05");
   if (min_keypoints < 1) return fail("min_keypoints: must be ≥ 1");
+  if (sensor_site_offset_min_m > sensor_site_offset_max_m || sensor_site_offset_max_m > 0.2) {
+    return fail("sensor_site_offset_min_m/max_m: need 0 ≤ min ≤ max ≤ 0.2 (m)");
+  }
+  if (keypoint_offset_scale > 5.0 || keypoint_offset_jitter_m > 0.2) {
+    return fail("keypoint_offset_scale ≤ 5, keypoint_offset_jitter_m ≤ 0.2 (m)");
+  }
   return true;
 }
 

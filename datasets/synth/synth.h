@@ -80,8 +80,11 @@ class SynthRandom {
 
 // ---- Options ---------------------------------------------------------------------------------
 
-enum class SynthProfile { kClean, kRealistic, kHarsh };
-const char* SynthProfileName(SynthProfile profile);  // "clean" / "realistic" / "harsh"
+// kForeign: realistic noise from a generator that does not share the solver's assumptions
+// (sites off the landmarks, larger strap rotations, OpenPose-like keypoint offsets; see
+// MakeNoiseProfile).
+enum class SynthProfile { kClean, kRealistic, kHarsh, kForeign };
+const char* SynthProfileName(SynthProfile profile);  // "clean" / "realistic" / "harsh" / "foreign"
 bool ParseSynthProfile(const std::string& name, SynthProfile* profile);
 
 // Every imperfection the generator can add. MakeNoiseProfile gives the three profiles; any field
@@ -129,13 +132,41 @@ struct NoiseProfile {
   double poor_confidence_max = 0.4;       // poor keypoint (occluded, outlier) conf ~ U(0.05, max)
   double occluded_noise_factor = 3.0;     // pixel noise × this for poorly detected keypoints
   int min_keypoints = 4;                  // a person with fewer detected keypoints is dropped
+  // -- Foreign model: the generator departs from the solver's assumptions (all off — 0 / false
+  //    — in clean, realistic and harsh; the foreign profile sets them). Each draws from its own
+  //    sub-seed, so with these off every capture is bit-identical to one made without them.
+  // Sensor site: each sensor's site moves from its landmark vertex (what capture.json declares
+  // and the solver uses) to another vertex of the mesh whose rest-template distance from the
+  // landmark is in [min, max] and whose dominant skinning joint is the landmark's (any vertex
+  // in the band if none); one uniform pick per sensor. max = 0: the landmark itself.
+  double sensor_site_offset_min_m = 0.0;  // m, ≥ 0
+  double sensor_site_offset_max_m = 0.0;  // m, ≥ min, ≤ 0.2
+  // Keypoints: keypoint k from SMPL joint j at p_j + R_j · (scale · SynthKeypointOffset(k) +
+  // b_k), R_j = world_from_joint rotation, b_k ~ N(0, jitter²) per axis, one per person and
+  // keypoint (constant over the take). The reference's poses2d stay the joint projections.
+  double keypoint_offset_scale = 0.0;     // × the OpenPose-like table; 0 = keypoint at the joint
+  double keypoint_offset_jitter_m = 0.0;  // std of b_k per axis (m)
+  bool per_keypoint_noise = false;        // pixel noise std × SynthKeypointNoiseFactor(k)
 
   bool Check(std::string* problem = nullptr) const;
 };
 
+// The OpenPose-like offset of BODY_25 keypoint k from its SMPL joint, in the joint's frame
+// (SMPL axes: x = the body's left, y = up, z = forward; m): hips 5 cm lower and 2.5 cm wider
+// (MidHip 5 cm lower), neck 2 cm up and 1.5 cm forward, shoulders 2 cm outward, ankles 1.5 cm
+// lower; zero for the other keypoints (and for those made from vertices).
+Eigen::Vector3d SynthKeypointOffset(int body25_keypoint);
+// Per-keypoint detector noise (× keypoint_noise_px with per_keypoint_noise): face 0.8, neck and
+// shoulders 1.0, elbows and knees 1.2, ankles 1.3, wrists, MidHip, toes and heels 1.5, hips 1.8
+// (OpenPose is least sure of the hips).
+double SynthKeypointNoiseFactor(int body25_keypoint);
+
 // clean: nothing (confidence 1, no occlusion test), identity bone_from_sensor, but random
 // inertial headings. realistic: Xsens MTw / OpenPose order of magnitude. harsh: 2–3× realistic
-// plus magnetic heading jumps and more left/right swaps. docs/synthesis.md lists the values.
+// plus magnetic heading jumps and more left/right swaps. foreign: realistic noise with sites
+// 3–6 cm off the landmarks, strap rotations U(0.5, 1.5) × 30°, the OpenPose-like keypoint
+// offsets (scale 1, jitter 1 cm) and per-keypoint noise; random headings per sensor as in
+// every profile. docs/synthesis.md lists the values.
 NoiseProfile MakeNoiseProfile(SynthProfile profile);
 
 struct SynthOptions {
@@ -209,7 +240,8 @@ std::vector<SynthSensorSpec> SynthSensorLayout(bool validation_sensors);
 
 struct SynthSensor {
   SynthSensorSpec spec;
-  int site_vertex = -1;                      // model.Landmark(spec.site)
+  int site_vertex = -1;                      // model.Landmark(spec.site), or the vertex it
+                                             // moved to (noise.sensor_site_offset_*)
   Eigen::Matrix3d global_from_inertial;      // YUpFromZUp() · Rz(ψ)
   Eigen::Matrix3d bone_from_sensor;          // mounting (identity in clean)
   Eigen::Vector3d acc_bias_in_sensor = Eigen::Vector3d::Zero();   // m/s²

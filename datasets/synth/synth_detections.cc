@@ -16,6 +16,11 @@
 // U(0.05, poor_confidence_max). Noisy pixels are clamped into the image. Then left/right may be
 // swapped (left_right_swap_prob); a person with < min_keypoints detected keypoints is dropped;
 // a whole frame is empty with missed_frame_prob; people are shuffled; person_id = −1.
+// Foreign model (off unless set): the detector sees keypoint k of a joint source at
+// p_j + R_j · (keypoint_offset_scale · SynthKeypointOffset(k) + b_k) (b_k per person and keypoint,
+// keypoint_offset_jitter_m) instead of p_j — projection, occlusion and noise then apply to that
+// point; with per_keypoint_noise σ is × SynthKeypointNoiseFactor(k). The reference's poses2d
+// stay the projections of the unshifted keypoints.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -147,6 +152,33 @@ RowMatrixX3d KeypointsInWorld(const std::vector<KeypointSource>& sources,
   return out;
 }
 
+Eigen::Vector3d SynthKeypointOffset(int k) {
+  VIPCAP_CHECK(k >= 0 && k < kBody25NumKeypoints, "BODY_25 keypoint ", k, " out of range");
+  // x = the body's left (SMPL's left joints have x > 0), y = up, z = forward; m.
+  switch (k) {
+    case 1: return Eigen::Vector3d(0.0, 0.02, 0.015);     // Neck: up and forward
+    case 2: return Eigen::Vector3d(-0.02, 0.0, 0.0);      // RShoulder: outward
+    case 5: return Eigen::Vector3d(0.02, 0.0, 0.0);       // LShoulder: outward
+    case 8: return Eigen::Vector3d(0.0, -0.05, 0.0);      // MidHip: the hips' mean, lower
+    case 9: return Eigen::Vector3d(-0.025, -0.05, 0.0);   // RHip: lower and wider
+    case 12: return Eigen::Vector3d(0.025, -0.05, 0.0);   // LHip: lower and wider
+    case 11: case 14: return Eigen::Vector3d(0.0, -0.015, 0.0);  // ankles: lower
+    default: return Eigen::Vector3d::Zero();
+  }
+}
+
+double SynthKeypointNoiseFactor(int k) {
+  VIPCAP_CHECK(k >= 0 && k < kBody25NumKeypoints, "BODY_25 keypoint ", k, " out of range");
+  switch (k) {
+    case 0: case 15: case 16: case 17: case 18: return 0.8;   // face
+    case 1: case 2: case 5: return 1.0;                        // neck, shoulders
+    case 3: case 6: case 10: case 13: return 1.2;              // elbows, knees
+    case 11: case 14: return 1.3;                              // ankles
+    case 9: case 12: return 1.8;                               // hips
+    default: return 1.5;                                       // wrists, MidHip, feet
+  }
+}
+
 bool ProjectSynthPoint(const Eigen::Matrix3d& K, const Eigen::Matrix4d& cam_from_world,
                        const Eigen::Vector3d& x_in_world, Eigen::Vector2d* pixel, double near_m) {
   const Eigen::Vector3d x =
@@ -211,6 +243,45 @@ std::vector<RowMatrixX3d> FrameKeypointsInWorld(const BodyModel& model, const st
     keypoints[q] = KeypointsInWorld(sources, joints, vertices);
   }
   return keypoints;
+}
+
+// The foreign model's keypoints: every joint-sourced keypoint moved by R_j · (scale · table +
+// b_k) at frame f (bodies' rest joints and per-keypoint offsets b_k given).
+std::vector<RowMatrixX3d> OffsetKeypoints(const BodyModel& model, const std::vector<SceneBody>& bodies,
+                                          const std::vector<std::vector<double>>& rest_joints,
+                                          const std::vector<RowMatrixX3d>& offsets_in_joint,
+                                          const std::vector<KeypointSource>& sources, int f,
+                                          std::vector<RowMatrixX3d> keypoints) {
+  std::vector<RigidTransform<double>> world(model.num_joints());
+  for (size_t q = 0; q < bodies.size(); ++q) {
+    const SceneBody& body = bodies[q];
+    const Eigen::Vector3d trans = body.trans->row(f).transpose();
+    WorldFromJoints(model, body.poses->row(f).data(), rest_joints[q].data(), trans.data(), world.data());
+    for (size_t k = 0; k < sources.size(); ++k) {
+      if (sources[k].joint < 0) continue;
+      const Eigen::Vector3d d = offsets_in_joint[q].row(k).transpose();
+      keypoints[q].row(k) += (world[sources[k].joint].rotation * d).transpose();
+    }
+  }
+  return keypoints;
+}
+
+// Per body: scale · SynthKeypointOffset(k) + b_k (K × 3, joint frame), b_k from the body's
+// kKeypointBias stream (3 normals per keypoint in BODY_25 order, x y z).
+std::vector<RowMatrixX3d> KeypointOffsetsInJoint(const std::vector<SceneBody>& bodies, const NoiseProfile& noise,
+                                                 uint64_t seed) {
+  std::vector<RowMatrixX3d> out;
+  for (const SceneBody& body : bodies) {
+    SynthRandom rng(SynthSubSeed(seed, kKeypointBias, static_cast<uint64_t>(body.seed_index)));
+    RowMatrixX3d d(kBody25NumKeypoints, 3);
+    for (int k = 0; k < kBody25NumKeypoints; ++k) {
+      Eigen::Vector3d b;
+      for (int c = 0; c < 3; ++c) b[c] = rng.Normal() * noise.keypoint_offset_jitter_m;
+      d.row(k) = (noise.keypoint_offset_scale * SynthKeypointOffset(k) + b).transpose();
+    }
+    out.push_back(d);
+  }
+  return out;
 }
 
 // One body's keypoints in the image: pixels, camera depth, inside the image.
@@ -291,7 +362,8 @@ bool SimulateDetector(const ProjectedKeypoints& pk, int q, const DepthRaster& ra
       continue;
     }
     if (!poor && u_out < noise.keypoint_outlier_prob) outlier = poor = true;
-    const double sigma = noise.keypoint_noise_px * (poor ? noise.occluded_noise_factor : 1.0);
+    double sigma = noise.keypoint_noise_px * (poor ? noise.occluded_noise_factor : 1.0);
+    if (noise.per_keypoint_noise) sigma *= SynthKeypointNoiseFactor(k);
     Eigen::Vector2d uv = pixel[k] + sigma * Eigen::Vector2d(n_x, n_y);
     if (outlier) uv += noise.keypoint_outlier_px * Eigen::Vector2d(o_x, o_y);
     uv.x() = std::clamp(uv.x(), 0.0, W - 1.0);
@@ -337,6 +409,17 @@ void SynthesizeDetections(const BodyModel& model, SynthCapture* capture,
   capture->detections.assign(N, FrameDetections());
   const std::vector<SceneBody> bodies = SceneBodies(*capture);
   const int num_bodies = static_cast<int>(bodies.size());
+  // The foreign keypoint model (off: the detector sees the joints themselves).
+  const bool shifted = noise.keypoint_offset_scale > 0.0 || noise.keypoint_offset_jitter_m > 0.0;
+  std::vector<RowMatrixX3d> offsets_in_joint;
+  std::vector<std::vector<double>> rest_joints;
+  if (shifted) {
+    offsets_in_joint = KeypointOffsetsInJoint(bodies, noise, o.seed);
+    for (const SceneBody& body : bodies) {
+      rest_joints.emplace_back(3 * model.num_joints());
+      RestJoints(model, body.betas->data(), static_cast<int>(body.betas->size()), rest_joints.back().data());
+    }
+  }
 
   for (int f = 0; f < N; ++f) {
     const Eigen::Matrix4d& cam_from_world = capture->cam_from_world[f];
@@ -345,11 +428,18 @@ void SynthesizeDetections(const BodyModel& model, SynthCapture* capture,
     DepthRaster raster(noise.occlusion ? W : 1, noise.occlusion ? H : 1);
     const std::vector<RowMatrixX3d> keypoints =
         FrameKeypointsInWorld(model, bodies, sources, f, noise, K, cam_from_world, &raster);
+    std::vector<RowMatrixX3d> detector_keypoints;
+    if (shifted) {
+      detector_keypoints =
+          OffsetKeypoints(model, bodies, rest_joints, offsets_in_joint, sources, f, keypoints);
+    }
     FrameDetections& frame = capture->detections[f];
     frame.file_present = true;
     if (missed_frame) ++capture->stats.missed_frames;
     for (int q = 0; q < num_bodies; ++q) {
       const ProjectedKeypoints pk = ProjectKeypoints(keypoints[q], K, cam_from_world, W, H);
+      const ProjectedKeypoints pk_detector =
+          shifted ? ProjectKeypoints(detector_keypoints[q], K, cam_from_world, W, H) : pk;
       const Pw3dKeypoints clean = CleanCoco18(pk, coco_rows);
       if (q < P) {
         (*wearer_poses2d)[q][f] = clean;
@@ -359,7 +449,7 @@ void SynthesizeDetections(const BodyModel& model, SynthCapture* capture,
       if (missed_frame) continue;
       SynthRandom rng(SynthSubSeed(o.seed, kDetectionPerson, DetectionIndex(f, bodies[q].seed_index)));
       KeypointMatrix kp;
-      if (!SimulateDetector(pk, q, raster, noise, lr_pairs, W, H, &rng, &capture->stats, &kp)) continue;
+      if (!SimulateDetector(pk_detector, q, raster, noise, lr_pairs, W, H, &rng, &capture->stats, &kp)) continue;
       PersonKeypoints person;
       person.person_id = -1;
       person.keypoints = o.keypoint_format == KeypointFormat::kBody25 ? kp : Body25ToCoco18(kp);

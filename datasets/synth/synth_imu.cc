@@ -3,7 +3,9 @@
 // Per sensor s of wearer p, at IMU samples k = 0 … M − 1 (t_k = k / rate, dt = 1 / rate):
 //   R_gb[k]  = WorldFromJoint(bone_s) rotation          global_from_bone
 //   R_gs[k]  = R_gb[k] · B_s                             global_from_sensor (true)
-//   p[k]     = SkinVertex(site_s)                        site in the world (m)
+//   p[k]     = SkinVertex(site_s)                        site in the world (m); site_s the
+//                                                        landmark, or a vertex 3–6 cm off it
+//                                                        (noise.sensor_site_offset_*)
 //   p̈[k]     = (p[k+1] − 2 p[k] + p[k−1]) / dt²          k = 1 … M − 2; p̈[0] = p̈[1] and
 //                                                        p̈[M−1] = p̈[M−2] (first order there)
 //   acc[k]   = R_gs[k]ᵀ (p̈[k] − g) + b_s + e_k           g = (0, −9.81, 0)
@@ -15,6 +17,7 @@
 // Dropouts: starts with probability rate_hz · dt per sample, geometric lengths; those samples
 // are masked (valid = false; NaN fields in the CSV).
 #include <cmath>
+#include <vector>
 
 #include "body/lbs.h"
 #include "core/error.h"
@@ -64,6 +67,32 @@ void DrawMounting(const SynthOptions& options, int person_index, uint64_t index,
                   : Eigen::Matrix3d::Identity();
   sensor.acc_bias_in_sensor = acc_bias;
   sensor.gyro_bias_in_sensor = gyro_bias;
+}
+
+// The sensor's site: its landmark, or (noise.sensor_site_offset_max_m > 0, the foreign model)
+// a vertex whose rest-template distance from the landmark is in [min, max], preferring those
+// whose dominant skinning joint is the landmark's (the strap stays on the same segment); one
+// uniform pick from its own stream.
+int SiteVertex(const BodyModel& model, const SynthOptions& options, uint64_t index, int landmark) {
+  const NoiseProfile& noise = options.noise;
+  if (!(noise.sensor_site_offset_max_m > 0.0)) return landmark;
+  const RowMatrixX3d& v = model.data().v_template;
+  const Eigen::MatrixXd& weights = model.data().weights;
+  Eigen::Index dominant = 0;
+  weights.row(landmark).maxCoeff(&dominant);
+  std::vector<int> same_joint, in_band;
+  for (int i = 0; i < model.num_vertices(); ++i) {
+    const double d = (v.row(i) - v.row(landmark)).norm();
+    if (d < noise.sensor_site_offset_min_m || d > noise.sensor_site_offset_max_m) continue;
+    in_band.push_back(i);
+    Eigen::Index joint = 0;
+    weights.row(i).maxCoeff(&joint);
+    if (joint == dominant) same_joint.push_back(i);
+  }
+  const std::vector<int>& candidates = same_joint.empty() ? in_band : same_joint;
+  if (candidates.empty()) return landmark;
+  SynthRandom pick(SynthSubSeed(options.seed, kSiteOffset, index));
+  return candidates[pick.UniformInt(static_cast<int>(candidates.size()))];
 }
 
 // Heading drift (OU + jumps + a constant rate), rad, per sample.
@@ -242,7 +271,7 @@ void SynthesizeImu(const BodyModel& model, const SynthOptions& options, int pers
     const uint64_t index = SensorIndex(person_index, static_cast<int>(s));
     SynthSensor sensor;
     sensor.spec = layout[s];
-    sensor.site_vertex = model.Landmark(sensor.spec.site);
+    sensor.site_vertex = SiteVertex(model, options, index, model.Landmark(sensor.spec.site));
     DrawMounting(options, person_index, index, &sensor);
     sensor.heading_drift = SimulateHeadingDrift(options, index, M, dt);
     const SensorTruth truth = TrueSensorMotion(model, motion, betas, world, rate, &sensor);

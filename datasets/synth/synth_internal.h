@@ -29,6 +29,8 @@ enum Component : uint64_t {
   kScene = 14,
   kColors = 15,          // index: person (wearers 0.., bystanders kBystanderBase + b)
   kHeadingRate = 16,     // index: SensorIndex(p, s): the constant drift rate
+  kSiteOffset = 17,      // index: SensorIndex(p, s): the moved sensor site
+  kKeypointBias = 18,    // index: person (as kColors): the per-keypoint offsets b_k
 };
 inline constexpr int kBystanderBase = 1 << 16;
 inline uint64_t SensorIndex(int person, int sensor) {
