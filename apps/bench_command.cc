@@ -79,6 +79,7 @@ int RunVision(const VisionArgs& args) {
 
 struct FusionArgs {
   std::vector<std::string> inputs;
+  std::vector<std::string> captured;  // --motion: captured motions (prior from all inputs)
   std::string table;
   DemoOptions options;
 };
@@ -87,11 +88,15 @@ int RunFusionBench(const FusionArgs& args) {
   const std::vector<std::string> motions = ExpandMotions(args.inputs);
   if (!args.table.empty()) CheckNotAnInput(args.table, motions);
   DemoOptions o = args.options;
-  o.motion = motions.at(0);  // checked per motion by RunDemo
+  // The foreign profile captures postures the (walking) prior has not seen, unless --motion
+  // names others; the prior is then fitted on all the inputs.
+  std::vector<std::string> captured = args.captured;
+  if (captured.empty() && o.profile == "foreign") captured = ForeignBenchMotions();
+  o.motion = captured.empty() ? motions.at(0) : captured.at(0);  // checked per motion by RunDemo
   o.reference_row = true;    // the reference-calibrated upper bound next to the estimate
   std::string problem;
   if (!o.Check(&problem)) throw InputError("vipcap bench fusion-accuracy", problem);
-  const FusionAccuracyResult result = RunFusionAccuracy(motions, o);
+  const FusionAccuracyResult result = RunFusionAccuracy(motions, o, captured);
   const std::string table = result.FormatTable();
   std::fputs(table.c_str(), stdout);
   if (!args.table.empty()) WriteTextAtomically(args.table, table);
@@ -176,7 +181,19 @@ void RegisterBenchCommands(CLI::App& app, CommandRegistry& registry) {
   CLI::App* fus = bench->add_subcommand(
       "fusion-accuracy",
       "SOP vs SIP vs fusion on synthetic two-person captures of real mocap (docs/fusion.md)");
-  fus->add_option("inputs", f->inputs, "BVH files or folders of them (CMU mocap), ≥ 2")->required();
+  fus->add_option("inputs", f->inputs,
+                  "BVH files or folders of them (CMU mocap): the captured motions with leave-one-out "
+                  "priors (≥ 2), or with --motion / --profile foreign the prior's training clips")
+      ->required();
+  fus->add_option("--profile", fo.profile,
+                  "synth profile: realistic, or foreign (a generator unlike the solver's model: "
+                  "sites off the landmarks, larger strap rotations, OpenPose-like keypoints; "
+                  "captures builtin:crouch, squat, kneel, arms_overhead unless --motion)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"clean", "realistic", "harsh", "foreign"}));
+  fus->add_option("--motion", f->captured,
+                  "capture this motion instead (repeatable; builtin:NAME, .bvh or AMASS .npz); the "
+                  "prior is then fitted on all the inputs");
   fus->add_option("--work", fo.out, "work folder (captures, runs, priors)")->required();
   fus->add_option("--table", f->table, "also write the table here");
   fus->add_option("--seconds", fo.seconds, "capture length (s)")->capture_default_str();

@@ -1,5 +1,6 @@
 // vipcap synth: writes a synthetic capture folder plus its reference (docs/synthesis.md).
 #include <memory>
+#include <vector>
 
 #include "apps/commands.h"
 #include "core/error.h"
@@ -9,8 +10,18 @@
 namespace vipcap::apps {
 namespace {
 
+// Overrides of the foreign-model fields of the profile (negative / empty = the profile's).
+struct ForeignOverrides {
+  std::vector<double> site_offset_cm;  // MIN MAX
+  double strap_deg = -1.0;
+  double keypoint_offset_scale = -1.0;
+  double keypoint_jitter_cm = -1.0;
+  bool per_keypoint_noise = false;
+};
+
 struct SynthArgs {
   SynthOptions options;
+  ForeignOverrides foreign;
   std::string profile = "realistic";
   std::string keypoints = "BODY_25";
   std::string out;
@@ -24,9 +35,24 @@ struct SynthArgs {
 int RunSynth(SynthArgs args) {
   SynthProfile profile;
   if (!ParseSynthProfile(args.profile, &profile)) {
-    throw InputError("--profile", "'", args.profile, "' must be clean, realistic or harsh");
+    throw InputError("--profile", "'", args.profile, "' must be clean, realistic, harsh or foreign");
   }
   args.options.noise = MakeNoiseProfile(profile);
+  // The foreign-model overrides (any of them makes the profile "custom").
+  NoiseProfile& n = args.options.noise;
+  const ForeignOverrides& f = args.foreign;
+  if (f.site_offset_cm.size() == 2) {
+    n.sensor_site_offset_min_m = 0.01 * f.site_offset_cm[0];
+    n.sensor_site_offset_max_m = 0.01 * f.site_offset_cm[1];
+  }
+  if (f.strap_deg >= 0.0) n.sensor_offset_deg = f.strap_deg;
+  if (f.keypoint_offset_scale >= 0.0) n.keypoint_offset_scale = f.keypoint_offset_scale;
+  if (f.keypoint_jitter_cm >= 0.0) n.keypoint_offset_jitter_m = 0.01 * f.keypoint_jitter_cm;
+  if (f.per_keypoint_noise) n.per_keypoint_noise = true;
+  if (f.site_offset_cm.size() == 2 || f.strap_deg >= 0.0 || f.keypoint_offset_scale >= 0.0 ||
+      f.keypoint_jitter_cm >= 0.0 || f.per_keypoint_noise) {
+    n.name = "custom";
+  }
   if (!ParseKeypointFormat(args.keypoints, &args.options.keypoint_format)) {
     throw InputError("--keypoints", "'", args.keypoints, "' must be BODY_25 or COCO_18");
   }
@@ -59,7 +85,8 @@ void RegisterSynthCommand(CLI::App& app, CommandRegistry& registry) {
   auto args = std::make_shared<SynthArgs>();
   SynthOptions& o = args->options;
   cmd->add_option("--motion", o.motion,
-                  "builtin:NAME (walk, turn, squat, arm_raise), an AMASS .npz or a .bvh file")
+                  "builtin:NAME (walk, turn, squat, arm_raise, crouch, kneel, arms_overhead), an "
+                  "AMASS .npz or a .bvh file")
       ->required();
   cmd->add_option("--out", args->out, "Capture folder to create (must not exist or be empty)")
       ->required();
@@ -67,9 +94,24 @@ void RegisterSynthCommand(CLI::App& app, CommandRegistry& registry) {
   cmd->add_option("--bystanders", o.bystanders, "People without IMUs (video only)")
       ->capture_default_str()
       ->check(CLI::Range(0, 16));
-  cmd->add_option("--profile", args->profile, "Imperfections: clean, realistic or harsh")
+  cmd->add_option("--profile", args->profile,
+                  "Imperfections: clean, realistic, harsh, or foreign (realistic noise from a "
+                  "generator unlike the solver's model; docs/synthesis.md)")
       ->capture_default_str()
-      ->check(CLI::IsMember({"clean", "realistic", "harsh"}));
+      ->check(CLI::IsMember({"clean", "realistic", "harsh", "foreign"}));
+  ForeignOverrides& fo = args->foreign;
+  cmd->add_option("--site-offset", fo.site_offset_cm,
+                  "Move each sensor's site to a vertex MIN..MAX cm from its landmark (foreign: 3 6)")
+      ->expected(2);
+  cmd->add_option("--strap-deg", fo.strap_deg,
+                  "Mounting rotation bone_from_sensor: U(0.5, 1.5) × this (deg; realistic 8, foreign 30)");
+  cmd->add_option("--keypoint-offset-scale", fo.keypoint_offset_scale,
+                  "OpenPose-like keypoint offsets from the joints × this (0 = keypoint at the joint; "
+                  "foreign 1)");
+  cmd->add_option("--keypoint-jitter", fo.keypoint_jitter_cm,
+                  "Plus a constant offset per person and keypoint, std per axis (cm; foreign 1)");
+  cmd->add_flag("--per-keypoint-noise", fo.per_keypoint_noise,
+                "Detector noise per keypoint (hips 1.8×, wrists 1.5×, face 0.8×, ...; foreign on)");
   cmd->add_option("--seed", o.seed, "Random seed (everything is deterministic for a seed)")
       ->capture_default_str();
   cmd->add_option("--seconds", o.seconds,

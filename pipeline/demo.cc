@@ -75,6 +75,10 @@ bool DemoOptions::Check(std::string* problem) const {
   if (!(video_rate_hz > 0.0)) return fail("video_rate_hz must be > 0");
   if (people < 1 || bystanders < 0) return fail("people >= 1, bystanders >= 0");
   if (image_width < 64 || image_height < 48) return fail("image at least 64 x 48 px");
+  SynthProfile synth_profile;
+  if (!ParseSynthProfile(profile, &synth_profile)) {
+    return fail("profile must be clean, realistic, harsh or foreign");
+  }
   RunCameraSource source;
   if (!ParseRunCameraSource(camera, &source) || source == RunCameraSource::kGiven) {
     return fail("camera must be apriltag, colmap or reference");
@@ -121,7 +125,9 @@ DemoReport RunDemo(const DemoOptions& options) {
   synth.motion = options.motion;
   synth.people = options.people;
   synth.bystanders = options.bystanders;
-  synth.noise = MakeNoiseProfile(SynthProfile::kRealistic);
+  SynthProfile profile = SynthProfile::kRealistic;
+  ParseSynthProfile(options.profile, &profile);  // checked above
+  synth.noise = MakeNoiseProfile(profile);
   synth.seconds = options.seconds;
   synth.image_width = options.image_width;
   synth.image_height = options.image_height;
@@ -235,19 +241,38 @@ void AddMetrics(const PoseMetrics& m, double w, PoseMetrics* sum) {
 }
 }  // namespace
 
+std::vector<std::string> ForeignBenchMotions() {
+  return {"builtin:crouch", "builtin:squat", "builtin:kneel", "builtin:arms_overhead"};
+}
+
+namespace {
+// A folder name for a motion spec: a file's stem, or builtin_NAME.
+std::string MotionFolderName(const std::string& spec) {
+  if (spec.rfind("builtin:", 0) == 0) return "builtin_" + spec.substr(8);
+  return fs::path(spec).stem().string();
+}
+}  // namespace
+
 FusionAccuracyResult RunFusionAccuracy(const std::vector<std::string>& motions,
-                                       const DemoOptions& base) {
-  if (motions.size() < 2) throw Error("fusion-accuracy: leave-one-out priors need 2+ motion files");
+                                       const DemoOptions& base,
+                                       const std::vector<std::string>& captured) {
+  const bool leave_one_out = captured.empty();
+  if (leave_one_out && motions.size() < 2) {
+    throw Error("fusion-accuracy: leave-one-out priors need 2+ motion files");
+  }
+  if (!leave_one_out && motions.empty()) throw Error("fusion-accuracy: the prior needs 1+ motion files");
+  const std::vector<std::string>& runs = leave_one_out ? motions : captured;
   FusionAccuracyResult out;
   fs::create_directories(base.out);
-  Progress progress("fusion-accuracy", static_cast<int>(motions.size()), base.quiet, "motion");
-  for (size_t m = 0; m < motions.size(); ++m) {
+  const std::string shared_prior = leave_one_out ? "" : WriteMotionsPrior(motions, base.out);
+  Progress progress("fusion-accuracy", static_cast<int>(runs.size()), base.quiet, "motion");
+  for (size_t m = 0; m < runs.size(); ++m) {
     DemoOptions o = base;
-    const std::string name = fs::path(motions[m]).stem().string();
-    o.motion = motions[m];
+    const std::string name = MotionFolderName(runs[m]);
+    o.motion = runs[m];
     o.out = (fs::path(base.out) / name).string();
     fs::create_directories(o.out);
-    o.prior = WriteLeaveOneOutPrior(motions, m, o.out);
+    o.prior = leave_one_out ? WriteLeaveOneOutPrior(motions, m, o.out) : shared_prior;
     o.quiet = true;
     out.motions.push_back(name);
     out.reports.push_back(RunDemo(o));

@@ -12,6 +12,7 @@ namespace vipcap {
 struct DemoOptions {
   std::string out = "out/demo";      // folder: capture/, work/, sop/, demo_report.json
   std::string motion = "builtin:walk";
+  std::string profile = "realistic";  // synth noise profile (clean, realistic, harsh, foreign)
   double seconds = 6.0;              // capture length (s)
   int people = 2;                    // IMU wearers
   int bystanders = 2;
@@ -46,7 +47,9 @@ DemoReport RunDemo(const DemoOptions& options);
 
 // `vipcap bench fusion-accuracy`: the demo's comparison on captures of real mocap (CMU BVH),
 // one per motion, each with a pose prior fitted on the *other* motions (leave-one-out), then the
-// mean over motions. base: everything but motion / prior / out (out = work folder root).
+// mean over motions. With `captured` given, the captures are of those motions instead (any synth
+// motion spec, e.g. builtin:crouch) and the prior is fitted on all of `motions` (none of which is
+// captured). base: everything but motion / prior / out (out = work folder root).
 struct FusionAccuracyResult {
   std::vector<std::string> motions;
   std::vector<DemoReport> reports;  // per motion
@@ -54,6 +57,11 @@ struct FusionAccuracyResult {
   std::string FormatTable() const;
 };
 FusionAccuracyResult RunFusionAccuracy(const std::vector<std::string>& motions,
-                                       const DemoOptions& base);
+                                       const DemoOptions& base,
+                                       const std::vector<std::string>& captured = {});
+
+// The foreign profile's default motions: builtin:crouch, builtin:squat, builtin:kneel,
+// builtin:arms_overhead (postures a walking prior has not seen).
+std::vector<std::string> ForeignBenchMotions();
 
 }  // namespace vipcap

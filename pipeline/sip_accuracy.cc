@@ -62,6 +62,22 @@ std::string WriteLeaveOneOutPrior(const std::vector<std::string>& motions, size_
   return path;
 }
 
+std::string WriteMotionsPrior(const std::vector<std::string>& motions, const std::string& folder) {
+  VIPCAP_CHECK(!motions.empty(), "a prior needs 1+ motions");
+  std::vector<std::vector<double>> poses;
+  std::string source = "prior fitted on:";
+  for (const std::string& m : motions) {
+    std::vector<std::vector<double>> more = PriorPoses(m);
+    poses.insert(poses.end(), more.begin(), more.end());
+    source += " " + fs::path(m).filename().string();
+  }
+  const std::vector<int> parents(SmplParents().begin(), SmplParents().end());
+  const PosePrior prior = FitPosePrior(poses, parents, source);
+  const std::string path = (fs::path(folder) / "prior_all_motions.json").string();
+  WritePosePrior(path, prior);
+  return path;
+}
+
 bool SipAccuracyOptions::Check(std::string* problem) const {
   auto fail = [&](const std::string& what) {
     if (problem != nullptr) *problem = what;

@@ -61,6 +61,9 @@ struct SipAccuracyRow {
 // built-in skeleton, 30 fps), written as folder/prior_without_<file>.json; returns its path.
 std::string WriteLeaveOneOutPrior(const std::vector<std::string>& motions, size_t skip,
                                   const std::string& folder);
+// A pose prior fitted on all the BVH files `motions` (as above), written as
+// folder/prior_all_motions.json; returns its path. For captures of motions not among them.
+std::string WriteMotionsPrior(const std::vector<std::string>& motions, const std::string& folder);
 
 // Runs the experiment; progress on stderr unless quiet. Rows per motion (declared, then
 // reference; sop, sip each), then the means over motions ("mean"). The motion is evaluated
