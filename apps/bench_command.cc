@@ -193,7 +193,8 @@ void RegisterBenchCommands(CLI::App& app, CommandRegistry& registry) {
       ->check(CLI::IsMember({"clean", "realistic", "harsh", "foreign"}));
   fus->add_option("--motion", f->captured,
                   "capture this motion instead (repeatable; builtin:NAME, .bvh or AMASS .npz); the "
-                  "prior is then fitted on all the inputs");
+                  "prior is then fitted on all the inputs")
+      ->allow_extra_args(false);  // one value per --motion: the BVH inputs stay positional
   fus->add_option("--work", fo.out, "work folder (captures, runs, priors)")->required();
   fus->add_option("--table", f->table, "also write the table here");
   fus->add_option("--seconds", fo.seconds, "capture length (s)")->capture_default_str();
