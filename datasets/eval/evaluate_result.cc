@@ -171,6 +171,31 @@ EvaluationReport EvaluateJointPrediction(const JointPrediction& prediction,
   return report;
 }
 
+namespace {
+
+// The prediction's vipcap_joint_std against its world-frame joint error (jointPositions of both
+// results as stored), over the frames both sides use; none without vipcap_joint_std.
+UncertaintyCoverage JointStdCoverage(const Result& prediction, const Result& reference,
+                                     const std::vector<PersonSequence>& people) {
+  if (prediction.joint_std.empty()) return UncertaintyCoverage();
+  std::vector<double> predicted, expected, stds;
+  for (int p = 0; p < prediction.num_persons(); ++p) {
+    const std::vector<bool>& a = people[p].prediction.valid;
+    const std::vector<bool>& b = people[p].reference.valid;
+    for (int i = 0; i < prediction.num_frames(); ++i) {
+      if ((!a.empty() && !a[i]) || (!b.empty() && !b[i])) continue;
+      for (int k = 0; k < 3 * kSmplNumJoints; ++k) {
+        predicted.push_back(prediction.joint_positions[p](i, k));
+        expected.push_back(reference.joint_positions[p](i, k));
+        stds.push_back(prediction.joint_std[p](i, k));
+      }
+    }
+  }
+  return CoverageOf(predicted, expected, stds);
+}
+
+}  // namespace
+
 EvaluationReport EvaluateResult(const Result& prediction, const std::string& prediction_path,
                                 const BodyModel& prediction_model, const Result& reference,
                                 const std::string& reference_path,
@@ -211,7 +236,9 @@ EvaluationReport EvaluateResult(const Result& prediction, const std::string& pre
   }
   std::vector<CameraSequence> cameras = {
       {reference.sequence, Trajectory(prediction), Trajectory(reference)}};
-  return EvaluateSequences(people, cameras, options.metrics);
+  EvaluationReport report = EvaluateSequences(people, cameras, options.metrics);
+  report.uncertainty = JointStdCoverage(prediction, reference, people);
+  return report;
 }
 
 }  // namespace vipcap

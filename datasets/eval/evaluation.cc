@@ -934,6 +934,35 @@ std::string CountsLine(const FrameCounts& c) {
 
 }  // namespace
 
+UncertaintyCoverage CoverageOf(const std::vector<double>& predicted, const std::vector<double>& reference,
+                               const std::vector<double>& std_m) {
+  VIPCAP_CHECK(predicted.size() == reference.size() && predicted.size() == std_m.size(),
+               "coverage: ", predicted.size(), " predicted, ", reference.size(), " reference, ",
+               std_m.size(), " std values");
+  UncertaintyCoverage c;
+  std::vector<double> stds, errors;
+  int within1 = 0, within2 = 0;
+  for (size_t i = 0; i < std_m.size(); ++i) {
+    const double s = std_m[i], e = std::abs(predicted[i] - reference[i]);
+    if (!std::isfinite(s) || !(s > 0.0) || !std::isfinite(e)) continue;
+    within1 += e <= s;
+    within2 += e <= 2.0 * s;
+    stds.push_back(s);
+    errors.push_back(e);
+  }
+  c.samples = static_cast<int>(stds.size());
+  if (c.samples == 0) return c;
+  c.within_1sigma = static_cast<double>(within1) / c.samples;
+  c.within_2sigma = static_cast<double>(within2) / c.samples;
+  auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  c.median_std_mm = 1000.0 * median(stds);
+  c.median_abs_error_mm = 1000.0 * median(errors);
+  return c;
+}
+
 nlohmann::json EvaluationReport::ToJson(bool per_frame) const {
   const EvaluationOptions& o = options;
   nlohmann::json j;
@@ -965,6 +994,14 @@ nlohmann::json EvaluationReport::ToJson(bool per_frame) const {
   }
   j["camera"] = {{"pooled", CameraJson(camera_pooled, /*with_transform=*/false, false)},
                  {"sequences", std::move(cams)}};
+  if (uncertainty.available()) {
+    j["joint_std_coverage"] = {{"samples", uncertainty.samples},
+                               {"within_1sigma", uncertainty.within_1sigma},
+                               {"within_2sigma", uncertainty.within_2sigma},
+                               {"expected_1sigma", 0.683}, {"expected_2sigma", 0.954},
+                               {"median_std_mm", uncertainty.median_std_mm},
+                               {"median_abs_error_mm", uncertainty.median_abs_error_mm}};
+  }
   return j;
 }
 
@@ -1032,6 +1069,15 @@ std::string EvaluationReport::FormatTable() const {
     row("ATE mean", Fmt(c.ate_mean_m, 4), "m", cf);
     row("rotation error (mean)", Fmt(c.rotation_error_mean_deg, 3), "deg", cf);
     row("rotation error (RMSE)", Fmt(c.rotation_error_rmse_deg, 3), "deg", cf);
+  }
+  if (uncertainty.available()) {
+    const UncertaintyCoverage& u = uncertainty;
+    out << "Uncertainty (vipcap_joint_std against the world-frame error, per joint, frame and axis)\n";
+    const std::string n = StrCat(u.samples, " samples");
+    row("errors within 1 sigma (68.3 % if calibrated)", Fmt(100.0 * u.within_1sigma, 1), "%", n);
+    row("errors within 2 sigma (95.4 % if calibrated)", Fmt(100.0 * u.within_2sigma, 1), "%", n);
+    row("median reported std", Fmt(u.median_std_mm, 2), "mm", n);
+    row("median |error| per axis", Fmt(u.median_abs_error_mm, 2), "mm", n);
   }
   if (!sequences.empty()) {
     out << "\nper person-sequence\n  " << Pad("name", 32) << Pad("used", 7, true)

@@ -273,6 +273,24 @@ struct CameraSequence {
 PoseMetrics EvaluatePoses(const PoseSequence& prediction, const PoseSequence& reference,
                           const EvaluationOptions& options = {});
 
+// How well a prediction's reported per-joint position std (result.npz vipcap_joint_std, in world
+// axes) describes its actual error: per joint, used frame and world axis, |prediction − reference|
+// (world frames as stored) against σ. A calibrated Gaussian std puts 68.3 % of the errors within
+// 1σ and 95.4 % within 2σ.
+struct UncertaintyCoverage {
+  int samples = 0;  // (joint, frame, axis) with a finite σ > 0 and finite errors, used frames only
+  double within_1sigma = std::numeric_limits<double>::quiet_NaN();  // fraction in [0, 1]
+  double within_2sigma = std::numeric_limits<double>::quiet_NaN();
+  double median_std_mm = std::numeric_limits<double>::quiet_NaN();
+  double median_abs_error_mm = std::numeric_limits<double>::quiet_NaN();
+  bool available() const { return samples > 0; }
+};
+
+// The coverage over every sample of `predicted` vs `reference` (metres) where `std_m` is finite
+// and > 0 (shapes equal; anything else is left out).
+UncertaintyCoverage CoverageOf(const std::vector<double>& predicted, const std::vector<double>& reference,
+                               const std::vector<double>& std_m);
+
 struct EvaluationReport {
   EvaluationOptions options;
   // All used frames of all persons and sequences pooled, each frame weighing the same: what
@@ -282,6 +300,8 @@ struct EvaluationReport {
   // Cameras: each sequence aligned on its own; pooled = over all their used frames.
   CameraTrajectoryMetrics camera_pooled;  // reference_from_prediction left at identity
   std::vector<std::pair<std::string, CameraTrajectoryMetrics>> cameras;
+  // The prediction's vipcap_joint_std against its actual error (EvaluateResult, when present).
+  UncertaintyCoverage uncertainty;
 
   // Every metric with its unit in the key name; per-frame arrays if per_frame.
   nlohmann::json ToJson(bool per_frame = true) const;

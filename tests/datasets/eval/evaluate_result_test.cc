@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <random>
+
 #include "body/builtin_model.h"
 #include "body/lbs.h"
 #include "core/error.h"
@@ -107,6 +109,39 @@ TEST(EvaluateResultTest, MasksFramesLikeThe3dpwProtocol) {
   // MPJAE = 0.5 rad in degrees / (used frames · 9 parts).
   EXPECT_NEAR(report.pooled.mpjae_deg, 0.5 * 180.0 / M_PI / (9.0 * report.pooled.frames.used),
               1e-6);
+}
+
+// The reported std against the actual error: Gaussian errors of std σ put 68.3 % within the
+// reported σ when it is right, fewer when it is too small; masked frames and σ ≤ 0 are left out.
+TEST(EvaluateResultTest, JointStdCoverageMeasuresCalibration) {
+  const Result ref = MakeResult(MakeBuiltinMotion("walk", 30.0, 4.0));
+  const BodyModel& model = BuiltinBodyModel();
+  Result pred = ref;
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 0.02);  // 2 cm per axis
+  for (int i = 0; i < pred.num_frames(); ++i) {
+    for (int k = 0; k < 72; ++k) pred.joint_positions[0](i, k) += noise(rng);
+  }
+  EXPECT_FALSE(EvaluateResult(pred, "pred.npz", model, ref, "ref.npz", model).uncertainty.available());
+  pred.joint_std = {JointPositionMatrix::Constant(pred.num_frames(), 72, 0.02)};
+  pred.joint_std[0].row(0).setZero();  // held: exact, left out
+  Result masked_ref = ref;
+  masked_ref.campose_valid[0][1] = false;  // masked by the protocol: left out
+  const EvaluationReport calibrated = EvaluateResult(pred, "pred.npz", model, masked_ref, "ref.npz", model);
+  const UncertaintyCoverage& c = calibrated.uncertainty;
+  EXPECT_EQ(c.samples, (pred.num_frames() - 2) * 72);
+  EXPECT_NEAR(c.within_1sigma, 0.683, 0.02);
+  EXPECT_NEAR(c.within_2sigma, 0.954, 0.01);
+  EXPECT_NEAR(c.median_std_mm, 20.0, 1e-9);
+  EXPECT_NEAR(c.median_abs_error_mm, 0.6745 * 20.0, 1.0);  // median |N(0, σ)| = 0.6745 σ
+  pred.joint_std[0] *= 0.5;  // over-confident by 2x: 1σ holds only P(|z| ≤ 0.5) = 38 %
+  const UncertaintyCoverage small = EvaluateResult(pred, "pred.npz", model, masked_ref, "ref.npz", model).uncertainty;
+  EXPECT_NEAR(small.within_1sigma, 0.383, 0.02);
+  EXPECT_NEAR(small.within_2sigma, 0.683, 0.02);
+  const nlohmann::json j = calibrated.ToJson(false);
+  ASSERT_TRUE(j.contains("joint_std_coverage"));
+  EXPECT_EQ(j["joint_std_coverage"]["samples"], c.samples);
+  EXPECT_NE(calibrated.FormatTable().find("errors within 1 sigma"), std::string::npos);
 }
 
 // An IMU-only reference (no camera, no 2D poses anywhere) has no 3DPW mask: every frame counts.
