@@ -404,7 +404,9 @@ void FusionBuilder::CollectReprojectionRecords() {
         const Eigen::Vector2d px(person.keypoints[f](j, 0), person.keypoints[f](j, 1));
         if (!px.allFinite()) continue;
         // Joints whose position no parameter moves are still informative (translation, camera).
-        records.push_back({p, f, t, j, px, std::min(1.0, conf), Eigen::Vector3d::Zero(), j});
+        const Eigen::Vector3d offset =
+            person.keypoint_offsets.empty() ? Eigen::Vector3d::Zero() : person.keypoint_offsets[j];
+        records.push_back({p, f, t, j, px, std::min(1.0, conf), offset, j});
       }
       if (f >= static_cast<int>(person.surface_keypoints.size())) continue;
       const auto& surface = person.surface_keypoints[f];
@@ -847,6 +849,8 @@ void CheckFusionInputs(const std::vector<FusionPerson>& persons, const FusionCam
       VIPCAP_CHECK(k.rows() == 0 || k.rows() == static_cast<int>(p.surface_vertices.size()),
                    p.id, ": surface_keypoints rows must match surface_vertices");
     }
+    VIPCAP_CHECK(p.keypoint_offsets.empty() || static_cast<int>(p.keypoint_offsets.size()) == kAlignmentJoints,
+                 p.id, ": keypoint_offsets must be empty or one per joint");
     for (int v : p.surface_vertices) {
       VIPCAP_CHECK(v >= 0 && v < p.setup->model->num_vertices(), p.id, ": surface vertex ", v);
     }

@@ -73,6 +73,9 @@ struct FusionPerson {
   // active for the point to turn it (the head for the face).
   std::vector<int> surface_vertices;
   std::vector<Eigen::Matrix<double, Eigen::Dynamic, 3>> surface_keypoints;
+  // The keypoint model (fusion/keypoint_offsets.h): per joint (kAlignmentJoints) the offset of the
+  // detector's keypoint in the joint's frame, c_j + Rw_j o_j; empty = every keypoint at its joint.
+  std::vector<Eigen::Vector3d> keypoint_offsets;
 };
 
 struct FusionCamera {

@@ -61,6 +61,14 @@ bool FusionStageOptions::Check(std::string* problem) const {
     if (problem) *problem = "shape." + sub;
     return false;
   }
+  if (keypoint_offset_rounds < 1) {
+    if (problem) *problem = "keypoint_offset_rounds must be >= 1";
+    return false;
+  }
+  if (!keypoint_offsets.Check(&sub)) {
+    if (problem) *problem = "keypoint_offsets." + sub;
+    return false;
+  }
   for (const std::string& name : SplitNameList(surface_keypoints)) {
     if (SurfaceKeypointFallbackJoint(name) < 0) {
       if (problem) *problem = "surface_keypoints: '" + name + "' is no surface keypoint";
@@ -276,6 +284,44 @@ void FitShapesAndSolveAgain(const FusionStageOptions& options, const FusionCamer
   }
 }
 
+// The keypoint model: per wearer the offsets of the detector's keypoints from the joints of the
+// solution, then a warm second solve with them in the reprojection terms.
+void EstimateKeypointOffsetsAndSolveAgain(const FusionStageOptions& options, const FusionCamera& camera,
+                                          const PosePrior& prior, bool quiet, FusionInputs* inputs,
+                                          FusionStageOutput* out) {
+  if (!options.estimate_keypoint_offsets) return;
+  FusionInputs& in = *inputs;
+  KeypointOffsetOptions ko = options.keypoint_offsets;
+  ko.reprojection_sigma_px = options.fusion.reprojection_sigma_px;
+  ko.huber_px = options.fusion.reprojection_huber * options.fusion.reprojection_sigma_px;
+  ko.min_keypoint_confidence = options.fusion.min_keypoint_confidence;
+  if (!out->solved_twice) {
+    out->first_solve = out->fusion.summary;
+    out->solved_twice = true;
+  }
+  for (int round = 0; round < options.keypoint_offset_rounds; ++round) {
+    ShapeFitCamera solved;
+    solved.camera = camera.camera;
+    solved.cam_from_traj = out->fusion.cam_from_traj;
+    solved.valid = camera.valid;
+    solved.traj_from_world = out->fusion.traj_from_world;
+    out->keypoint_offsets.clear();
+    for (size_t p = 0; p < in.persons.size(); ++p) {
+      FusionPerson& person = in.persons[p];
+      out->keypoint_offsets.push_back(EstimateKeypointOffsets(*person.setup, out->fusion.states[p],
+                                                              person.state_frame, person.keypoints,
+                                                              solved, ko));
+      person.keypoint_offsets = out->keypoint_offsets.back().offsets;
+      person.initial = out->fusion.states[p];
+      Progress::Message(kStage, StrCat(person.id, ": ", out->keypoint_offsets.back().BriefReport()), quiet);
+    }
+    Progress::Message(kStage, StrCat("solving again with the keypoint offsets (round ", round + 1, ")"), quiet);
+    FusionCamera warm = camera;  // warm start: no second alignment on the solved states
+    warm.traj_from_world = out->fusion.traj_from_world;
+    out->fusion = SolveFusion(in.persons, warm, prior, options.fusion, quiet);
+  }
+}
+
 // The result in 3DPW's keys from the solution (every wearer on the first one's clock).
 void FillFusionResult(const Capture& capture, const std::vector<const InertialStageOutput*>& inertial,
                       const CameraTrajectoryFile& trajectory, const AssociationFile& association,
@@ -412,6 +458,7 @@ FusionStageOutput RunFusionStage(const Capture& capture,
                     quiet);
   out.fusion = SolveFusion(in.persons, camera, prior, options.fusion, quiet);
   FitShapesAndSolveAgain(options, camera, prior, quiet, &in, &out);
+  EstimateKeypointOffsetsAndSolveAgain(options, camera, prior, quiet, &in, &out);
   FillFusionResult(capture, inertial, trajectory, association, frames, in, quiet, &out);
   return out;
 }

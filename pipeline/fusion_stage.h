@@ -30,6 +30,7 @@
 #include "datasets/formats/openpose.h"
 #include "datasets/formats/result.h"
 #include "fusion/fusion.h"
+#include "fusion/keypoint_offsets.h"
 #include "fusion/shape_fit.h"
 #include "fusion/time_offset.h"
 #include "pipeline/associate_stage.h"
@@ -60,6 +61,13 @@ struct FusionStageOptions {
   // Its size and priors; the reprojection σ, Huber threshold, keypoint confidence and threads are
   // taken from `fusion` (the same 2D term as the fusion's).
   ShapeFitOptions shape;
+  // The keypoint model (fusion/keypoint_offsets.h): after the solve (and the shape fit), estimate
+  // per wearer and joint the offset of the detector's keypoint from the joint, then solve again
+  // with it. Off: every keypoint at its joint. Its reprojection σ, Huber threshold and keypoint
+  // confidence are taken from `fusion`.
+  bool estimate_keypoint_offsets = false;
+  int keypoint_offset_rounds = 1;  // estimate-and-solve rounds, ≥ 1
+  KeypointOffsetOptions keypoint_offsets;
   bool Check(std::string* problem = nullptr) const;
 };
 
@@ -87,6 +95,8 @@ struct FusionStageOutput {
   bool shape_fitted = false;
   bool solved_twice = false;  // a shape was estimated: `fusion` is the second solve
   FusionSummary first_solve;  // then: the first (β = 0) solve's summary
+  std::vector<KeypointOffsetResult> keypoint_offsets;  // per wearer, when estimated (then
+                                                       // `fusion` is the solve with them)
 };
 
 // inertial: one inertial-stage output per wearer (any subset of the capture's persons, each at

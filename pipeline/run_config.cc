@@ -320,6 +320,14 @@ void BindFusion(Binder& s, RunConfig& c) {
           "wearers without betas: estimate them from the video (a second solve)");
   s.Field("shape_num_betas", c.fusion.shape.num_betas, "betas estimated: the first K (-1 = all)");
   s.Field("shape_prior_sigma", c.fusion.shape.beta_prior_sigma, "std of the Gaussian prior on each beta");
+  s.Field("estimate_keypoint_offsets", c.fusion.estimate_keypoint_offsets,
+          "keypoint model: estimate each detector keypoint's offset from its joint, then solve again");
+  s.Field("keypoint_offset_rounds", c.fusion.keypoint_offset_rounds,
+          "keypoint model: estimate-and-solve rounds (each one more solve)");
+  s.Field("keypoint_offset_sigma_m", c.fusion.keypoint_offsets.prior_sigma_m,
+          "std of each keypoint offset component around 0 (m)");
+  s.Field("keypoint_offset_min_frames", c.fusion.keypoint_offsets.min_observations,
+          "frames a keypoint needs for an offset (fewer: at its joint)");
 }
 
 // Every option of the run configuration, in config.json's order.

@@ -498,6 +498,20 @@ nlohmann::json FusionReportJson(const FusionStageOutput& f, const std::vector<In
     j["first_solve"] = {{"brief", f.first_solve.BriefReport()}, {"solve_s", f.first_solve.solve_s},
                         {"final_cost", f.first_solve.final_cost}};
   }
+  if (!f.keypoint_offsets.empty()) {  // per wearer: joint → offset in its frame (cm), frames used
+    nlohmann::json offsets = nlohmann::json::array();
+    for (size_t p = 0; p < f.keypoint_offsets.size(); ++p) {
+      const KeypointOffsetResult& k = f.keypoint_offsets[p];
+      nlohmann::json joints = nlohmann::json::object();
+      for (size_t jn = 0; jn < k.offsets.size(); ++jn) {
+        if (k.observations[jn] == 0) continue;
+        const Eigen::Vector3d cm = 100.0 * k.offsets[jn];
+        joints[SmplJointNames()[jn]] = {{"offset_cm", {cm.x(), cm.y(), cm.z()}}, {"frames", k.observations[jn]}};
+      }
+      offsets.push_back({{"id", sip[p].person}, {"brief", k.BriefReport()}, {"joints", joints}});
+    }
+    j["keypoint_offsets"] = offsets;
+  }
   if (config.fusion.fusion.estimate_uncertainty) {
     const FusionSummary& s = f.fusion.summary;
     const JointUncertaintySummary& u = s.uncertainty;
