@@ -95,6 +95,8 @@ TEST(KeypointOffsets, RecoversOffsetsInTheJointFrame) {
   const ShapeFitCamera cam = Camera();
   KeypointOffsetOptions o;
   o.prior_sigma_m = 1.0;  // no pull towards 0: the data decide
+  o.joints.clear();
+  for (int j = 0; j < kAlignmentJoints; ++j) o.joints.push_back(j);  // every joint, not the default few
   const KeypointOffsetResult r = EstimateKeypointOffsets(WalkerSetup(), s, Identity(), Detect(s, cam, truth, 0.0), cam, o);
   for (int j = 0; j < kAlignmentJoints; ++j) {
     EXPECT_EQ(r.observations[j], kFrames) << j;
@@ -105,7 +107,9 @@ TEST(KeypointOffsets, RecoversOffsetsInTheJointFrame) {
       EstimateKeypointOffsets(WalkerSetup(), s, Identity(), Detect(s, cam, truth, 2.0), cam, KeypointOffsetOptions());
   EXPECT_LT((noisy.offsets[kLeftHip] - truth[kLeftHip]).norm(), 0.01);
   EXPECT_LT((noisy.offsets[kRightHip] - truth[kRightHip]).norm(), 0.01);
-  EXPECT_LT(noisy.offsets[kLeftKnee].norm(), 0.01);
+  EXPECT_EQ(noisy.observations[kLeftKnee], 0);  // not among the default joints: at the joint
+  EXPECT_EQ(noisy.offsets[kLeftKnee], Eigen::Vector3d::Zero());
+  EXPECT_EQ(noisy.observations[kNeck], kFrames);
   EXPECT_NE(noisy.BriefReport().find("cm"), std::string::npos);
 }
 
