@@ -219,6 +219,24 @@ void AddFusionPerson(const Capture& capture, const InertialStageOutput* in,
   in_out->persons.push_back(std::move(p));
 }
 
+// The camera as the last solve left it (refined poses, its link to the IMU world).
+ShapeFitCamera SolvedCamera(const FusionCamera& camera, const FusionOutput& solved) {
+  ShapeFitCamera c;
+  c.camera = camera.camera;
+  c.cam_from_traj = solved.cam_from_traj;
+  c.valid = camera.valid;
+  c.traj_from_world = solved.traj_from_world;
+  return c;
+}
+
+// Another solve from the inputs' starts, warm: no second alignment on the solved states.
+void SolveAgain(const FusionInputs& in, const FusionCamera& camera, const PosePrior& prior,
+                const FusionStageOptions& options, bool quiet, FusionStageOutput* out) {
+  FusionCamera warm = camera;
+  warm.traj_from_world = out->fusion.traj_from_world;
+  out->fusion = SolveFusion(in.persons, warm, prior, options.fusion, quiet);
+}
+
 // Shape: fit β of the wearers without betas to the solution, rebuild their setups, solve again
 // from it.
 void FitShapesAndSolveAgain(const FusionStageOptions& options, const FusionCamera& camera,
@@ -235,11 +253,7 @@ void FitShapesAndSolveAgain(const FusionStageOptions& options, const FusionCamer
     so.reprojection_huber = options.fusion.reprojection_huber;
     so.min_keypoint_confidence = options.fusion.min_keypoint_confidence;
     so.num_threads = options.fusion.num_threads;
-    ShapeFitCamera shape_camera;
-    shape_camera.camera = camera.camera;
-    shape_camera.cam_from_traj = out->fusion.cam_from_traj;
-    shape_camera.valid = camera.valid;
-    shape_camera.traj_from_world = out->fusion.traj_from_world;
+    const ShapeFitCamera shape_camera = SolvedCamera(camera, out->fusion);
     std::vector<ShapeFitPerson> fit;
     for (int p : to_fit) {
       ShapeFitPerson f;
@@ -277,9 +291,7 @@ void FitShapesAndSolveAgain(const FusionStageOptions& options, const FusionCamer
         }
       }
       Progress::Message(kStage, "solving again with the estimated shape(s)", quiet);
-      FusionCamera warm = camera;  // warm start: no second alignment on the solved states
-      warm.traj_from_world = out->fusion.traj_from_world;
-      out->fusion = SolveFusion(in.persons, warm, prior, options.fusion, quiet);
+      SolveAgain(in, camera, prior, options, quiet, out);
     }
   }
 }
@@ -300,11 +312,7 @@ void EstimateKeypointOffsetsAndSolveAgain(const FusionStageOptions& options, con
     out->solved_twice = true;
   }
   for (int round = 0; round < options.keypoint_offset_rounds; ++round) {
-    ShapeFitCamera solved;
-    solved.camera = camera.camera;
-    solved.cam_from_traj = out->fusion.cam_from_traj;
-    solved.valid = camera.valid;
-    solved.traj_from_world = out->fusion.traj_from_world;
+    const ShapeFitCamera solved = SolvedCamera(camera, out->fusion);
     out->keypoint_offsets.clear();
     for (size_t p = 0; p < in.persons.size(); ++p) {
       FusionPerson& person = in.persons[p];
@@ -316,9 +324,7 @@ void EstimateKeypointOffsetsAndSolveAgain(const FusionStageOptions& options, con
       Progress::Message(kStage, StrCat(person.id, ": ", out->keypoint_offsets.back().BriefReport()), quiet);
     }
     Progress::Message(kStage, StrCat("solving again with the keypoint offsets (round ", round + 1, ")"), quiet);
-    FusionCamera warm = camera;  // warm start: no second alignment on the solved states
-    warm.traj_from_world = out->fusion.traj_from_world;
-    out->fusion = SolveFusion(in.persons, warm, prior, options.fusion, quiet);
+    SolveAgain(in, camera, prior, options, quiet, out);
   }
 }
 

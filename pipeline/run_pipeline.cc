@@ -67,16 +67,6 @@ void AddCaptureBasics(const Capture& capture, Fingerprint* fp) {
   if (!capture.board.empty()) fp->AddFile(capture.Resolve(capture.board));
 }
 
-nlohmann::json ReadJsonOrEmpty(const std::string& path) {
-  std::error_code ec;
-  if (!fs::exists(path, ec)) return nlohmann::json::object();
-  try {
-    return nlohmann::json::parse(ReadFileText(path));
-  } catch (const std::exception&) {
-    return nlohmann::json::object();  // a damaged stages.json only means recomputing
-  }
-}
-
 // BodySequence from a SIP result's 60 Hz arrays.
 BodySequence StateFromResult(const Result& r) {
   const int M = r.num_frames_60Hz();
@@ -598,7 +588,7 @@ void WriteRunReport(RunData& d, RunReport* report, double total_s) {
   j["vipcap_build"] = VIPCAP_BUILD_ID;
   j["capture"] = d.capture.folder;
   if (fs::exists(report->report_path) && !j.contains("fusion")) {
-    nlohmann::json old = ReadJsonOrEmpty(report->report_path);
+    nlohmann::json old = ReadJsonObjectOrEmpty(report->report_path);
     if (old.contains("fusion")) j["fusion"] = old["fusion"];
   }
   WriteTextAtomically(report->report_path, j.dump(2) + "\n");

@@ -43,12 +43,12 @@ struct SiteErrors {
 
 }  // namespace
 
-std::string WriteLeaveOneOutPrior(const std::vector<std::string>& motions, size_t skip,
-                                  const std::string& folder) {
-  VIPCAP_CHECK(skip < motions.size() && motions.size() >= 2, "leave-one-out needs 2+ motions");
-  const std::string name = fs::path(motions[skip]).filename().string();
+namespace {
+
+// A prior fitted on every motion but motions[skip] (skip ≥ size: all), written to `path`.
+std::string FitAndWritePrior(const std::vector<std::string>& motions, size_t skip, std::string source,
+                             const std::string& path) {
   std::vector<std::vector<double>> poses;
-  std::string source = "leave-one-out prior without " + name + ":";
   for (size_t g = 0; g < motions.size(); ++g) {
     if (g == skip) continue;
     std::vector<std::vector<double>> more = PriorPoses(motions[g]);
@@ -56,26 +56,24 @@ std::string WriteLeaveOneOutPrior(const std::vector<std::string>& motions, size_
     source += " " + fs::path(motions[g]).filename().string();
   }
   const std::vector<int> parents(SmplParents().begin(), SmplParents().end());
-  const PosePrior prior = FitPosePrior(poses, parents, source);
-  const std::string path = (fs::path(folder) / StrCat("prior_without_", name, ".json")).string();
-  WritePosePrior(path, prior);
+  WritePosePrior(path, FitPosePrior(poses, parents, source));
   return path;
+}
+
+}  // namespace
+
+std::string WriteLeaveOneOutPrior(const std::vector<std::string>& motions, size_t skip,
+                                  const std::string& folder) {
+  VIPCAP_CHECK(skip < motions.size() && motions.size() >= 2, "leave-one-out needs 2+ motions");
+  const std::string name = fs::path(motions[skip]).filename().string();
+  return FitAndWritePrior(motions, skip, "leave-one-out prior without " + name + ":",
+                          (fs::path(folder) / StrCat("prior_without_", name, ".json")).string());
 }
 
 std::string WriteMotionsPrior(const std::vector<std::string>& motions, const std::string& folder) {
   VIPCAP_CHECK(!motions.empty(), "a prior needs 1+ motions");
-  std::vector<std::vector<double>> poses;
-  std::string source = "prior fitted on:";
-  for (const std::string& m : motions) {
-    std::vector<std::vector<double>> more = PriorPoses(m);
-    poses.insert(poses.end(), more.begin(), more.end());
-    source += " " + fs::path(m).filename().string();
-  }
-  const std::vector<int> parents(SmplParents().begin(), SmplParents().end());
-  const PosePrior prior = FitPosePrior(poses, parents, source);
-  const std::string path = (fs::path(folder) / "prior_all_motions.json").string();
-  WritePosePrior(path, prior);
-  return path;
+  return FitAndWritePrior(motions, motions.size(), "prior fitted on:",
+                          (fs::path(folder) / "prior_all_motions.json").string());
 }
 
 bool SipAccuracyOptions::Check(std::string* problem) const {

@@ -43,24 +43,20 @@ std::string Fingerprint::Hex() const {
   return buf;
 }
 
-namespace {
-
-nlohmann::json ReadStagesOrEmpty(const std::string& path) {
+nlohmann::json ReadJsonObjectOrEmpty(const std::string& path) {
   std::error_code ec;
   if (!fs::exists(path, ec)) return nlohmann::json::object();
   try {
     nlohmann::json j = nlohmann::json::parse(ReadFileText(path));
     return j.is_object() ? j : nlohmann::json::object();
   } catch (const std::exception&) {
-    return nlohmann::json::object();  // a damaged stages.json only means recomputing
+    return nlohmann::json::object();
   }
 }
 
-}  // namespace
-
 StageLoop::StageLoop(std::string stages_path, std::string build_id, bool force, bool quiet)
     : stages_path_(std::move(stages_path)), build_id_(std::move(build_id)), quiet_(quiet) {
-  previous_ = force ? nlohmann::json::object() : ReadStagesOrEmpty(stages_path_);
+  previous_ = force ? nlohmann::json::object() : ReadJsonObjectOrEmpty(stages_path_);
 }
 
 bool StageLoop::Reusable(const std::string& name, const std::string& fp,

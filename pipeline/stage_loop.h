@@ -27,6 +27,10 @@ class Fingerprint {
   uint64_t hash_ = 1469598103934665603ULL;
 };
 
+// The JSON object in `path`, or {} when it is missing, damaged or not an object (a damaged
+// stages.json or report.json only means recomputing).
+nlohmann::json ReadJsonObjectOrEmpty(const std::string& path);
+
 // One stage. Unset `inputs` means "not fingerprinted": computed every time it is active.
 struct Stage {
   std::string name;                                // stages.json key, progress and report name
